@@ -1,0 +1,54 @@
+// The `simulate` stage: a layout (or sheet mesh) in, its inflation equilibrium out.
+#pragma once
+#include <string>
+#include <vector>
+
+#include "inflatable/core/config.hpp"
+#include "inflatable/sheet/inflatable_sheet.hpp"
+#include "inflatable/sheet/layout.hpp"
+#include "inflatable/solve/newton.hpp"
+
+namespace inflatable::simulate {
+
+// Built-in defaults and the rules every simulate config is checked against (README: "simulate config").
+const Json& default_config();
+const std::vector<ConfigRule>& config_rules();
+
+struct SimulateResult {
+  sheet::SheetMesh mesh;  // the rest sheet that was simulated
+  VecX x;                 // equilibrium variables (mm), see InflatableSheet for the layout
+  solve::NewtonReport report;
+  sheet::EnergyTerms terms;  // N mm
+  double volume_mm3 = 0;
+  Index sim_dof = 0, fixed_vars = 0;
+  double t_mesh = 0, t_setup = 0, t_solve = 0;
+  std::vector<int> pinned_vertices;  // rigid-motion pins (free boundary)
+  sheet::SheetPhysics physics;
+};
+
+// How the stage gets its sheet.
+struct SimulateInput {
+  std::string layout_path;                  // for messages
+  sheet::Layout layout;                     // used when has_mesh is false
+  bool has_mesh = false;
+  sheet::SheetMesh mesh;                    // a ready sheet mesh
+  bool has_initial = false;
+  MatX3 initial_positions;                  // per vertex, both sheets start there (mesh input only)
+  bool has_targets = false;
+  MatX3 attraction_targets;                 // per vertex
+};
+
+// Progress callback: called once per Newton iteration.
+using SimulateProgress = std::function<void(const solve::NewtonIteration&)>;
+
+// Mesh (if needed), build the sheet, apply the boundary conditions of `config` (resolved), solve.
+// Throws Error(Input/Config) for bad input; solver trouble is reported in result.report.status.
+SimulateResult run_simulate(const SimulateInput& input, const Json& config, const SimulateProgress& progress = {});
+
+// Fixed variables for a boundary mode ("free" = 6 rigid-motion pins, "fixed_boundary", "fixed_outer",
+// "fixed_loops" with loop indices). For "free" the pinned vertices are returned in `pins`, and the start
+// state must be rigidly placed (see place_for_pins).
+std::vector<Index> boundary_fixed_vars(const sheet::InflatableSheet& sheet, const std::string& mode,
+                                       const std::vector<int>& loops, std::vector<int>& pins);
+
+}  // namespace inflatable::simulate

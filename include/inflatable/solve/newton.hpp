@@ -1,0 +1,126 @@
+// The ONE generic Newton solver of inflatable (simulate, flatten and optimize all use it).
+//
+// Minimizes E(x) over the free variables of a Problem. Each iteration assembles the gradient and the
+// Hessian at the iterate, factorizes H + tau s I with CHOLMOD (symbolic analysis of the reduced pattern
+// done once per solver, numeric refactorization only afterwards), raising tau (x4, starting from the
+// adaptive beta that persists across iterations and solves) until the factorization succeeds; s scales
+// the shift to the Hessian's magnitude (largest absolute diagonal entry). The step is accepted by Armijo
+// backtracking (c1, halving); when backtracking fails, a few gradient-descent steps (same length as the
+// Newton step) are tried before the solve stops with LineSearchFailed.
+// Convergence requires ||g_free|| <= grad_tol AND a positive-definite (unshifted) Hessian at the final
+// iterate; the factorization kept afterwards is the one at the returned iterate (for adjoint solves).
+// The solver never prints-and-continues: every way out is a NewtonStatus the caller must handle.
+#pragma once
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "inflatable/solve/cholmod.hpp"
+#include "inflatable/solve/sparse.hpp"
+
+namespace inflatable::solve {
+
+class Problem {
+ public:
+  virtual ~Problem() = default;
+  virtual Index num_vars() const = 0;
+  // Set the current iterate (full length, fixed variables included). May cache per-element quantities.
+  virtual void set_vars(const VecX& x) = 0;
+  virtual double energy() = 0;
+  virtual void gradient(VecX& g) = 0;  // full length
+  // Upper-triangular pattern over all variables; must contain every entry that can ever be nonzero and
+  // must stay the same object for the problem's lifetime (the solver analyses it once).
+  virtual const SparsityPattern& hessian_pattern() = 0;
+  virtual void hessian(std::vector<double>& values) = 0;  // values in hessian_pattern() order
+  // Variables held at their current values (sorted, unique).
+  virtual std::vector<Index> fixed_vars() const { return {}; }
+  // Called with true when the solver wants a positive semi-definite (projected) Hessian, false for the
+  // exact one. Problems without projection ignore it.
+  virtual void set_hessian_projection(bool /*project*/) {}
+};
+
+struct NewtonOptions {
+  int max_iterations = 200;
+  double grad_tol = 1e-8;         // on the Euclidean norm of the free gradient
+  double beta = 1e-4;             // initial (and adaptive) relative identity shift
+  double beta_min = 1e-10;
+  double tau_max = 1e80;
+  double armijo_c1 = 1e-2;
+  int max_backtracks = 25;
+  int gd_fallback_steps = 3;
+  // Hessian projection control (flatten): start projected, switch to exact after `project_off_after`
+  // consecutive positive-definite iterations, back on after `project_on_after` indefinite ones.
+  bool adaptive_projection = false;
+  int project_off_after = 15;
+  int project_on_after = 5;
+  // Levenberg-Marquardt-style damping on top of the Hessian modification: a relative identity shift mu
+  // that grows (x4, from damping_min) when the quadratic model predicts the step badly (backtracking or
+  // actual/predicted decrease < 1/4) and shrinks (/4, to 0) when it predicts well (> 3/4 at a full step).
+  // It keeps steps in nearly singular (slack, wrinkled) directions sane. Convergence is still only
+  // declared on a positive-definite UNshifted Hessian.
+  bool adaptive_damping = false;
+  double damping_min = 1e-8;
+  double damping_max = 1e-1;
+  CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
+};
+
+enum class NewtonStatus { Converged, MaxIterations, LineSearchFailed, ShiftDiverged, NonFinite };
+std::string to_string(NewtonStatus s);
+
+struct NewtonIteration {
+  int iteration;
+  double energy, grad_norm, tau, step_length, alpha;
+  double damping;  // LM damping used for this step
+  bool gradient_descent;
+};
+
+struct NewtonReport {
+  NewtonStatus status = NewtonStatus::MaxIterations;
+  int iterations = 0;
+  double energy = 0, grad_norm = 0;
+  bool hessian_pd = false;     // last factorization needed no shift
+  int shifted_iterations = 0;  // iterations that needed tau > 0
+  int factorizations = 0;      // numeric factorizations (including failed attempts)
+  int backtracks = 0, gd_steps = 0;
+  double last_tau = 0;
+  double last_damping = 0;
+  Index free_vars = 0;
+  double factor_nnz = 0;
+  // seconds
+  double t_energy = 0, t_gradient = 0, t_hessian = 0, t_analyze = 0, t_factorize = 0, t_solve = 0, t_total = 0;
+  std::vector<NewtonIteration> history;
+};
+
+using NewtonCallback = std::function<void(const NewtonIteration&)>;
+
+class NewtonSolver {
+ public:
+  NewtonSolver(Problem& problem, NewtonOptions options);
+  ~NewtonSolver();
+  // Minimize starting from x (full length); x is overwritten with the final iterate. Fixed variables
+  // keep the values they have in x. Reuses the symbolic analysis across calls.
+  NewtonReport solve(VecX& x, const NewtonCallback& on_iteration = {});
+  // y = H^{-1} b with the factorization at the last returned iterate (possibly shifted: see
+  // last_shift()); b and y are full length, fixed entries of y are 0.
+  void solve_with_last_factorization(const VecX& b, VecX& y) const;
+  double last_shift() const { return last_shift_; }
+  NewtonOptions& options() { return options_; }
+
+ private:
+  void prepare();
+  Problem& problem_;
+  NewtonOptions options_;
+  std::vector<Index> free_;       // free variable -> full index
+  std::vector<Index> reduced_of_;  // full index -> free index or -1
+  SparsityPattern reduced_;
+  std::vector<Index> value_map_;  // reduced nnz k <- full nnz value_map_[k]
+  std::vector<double> full_values_, reduced_values_;
+  std::vector<Index> diag_pos_;  // reduced diagonal positions
+  CholmodSolver cholmod_;
+  double beta_;
+  double last_shift_ = 0;
+  bool prepared_ = false;
+};
+
+}  // namespace inflatable::solve

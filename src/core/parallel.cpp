@@ -1,0 +1,10 @@
+#include "inflatable/core/parallel.hpp"
+
+#include <omp.h>
+
+namespace inflatable {
+
+int num_threads() { return omp_get_max_threads(); }
+int this_thread_index() { return omp_get_thread_num(); }
+
+}  // namespace inflatable

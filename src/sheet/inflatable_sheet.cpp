@@ -1,0 +1,320 @@
+#include "inflatable/sheet/inflatable_sheet.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
+
+#include "inflatable/core/error.hpp"
+#include "inflatable/core/parallel.hpp"
+#include "inflatable/sheet/attraction.hpp"
+#include "inflatable/sheet/pressure.hpp"
+
+namespace inflatable::sheet {
+
+namespace {
+// Neumaier-compensated sum.
+struct CompensatedSum {
+  double sum = 0, c = 0;
+  void add(double v) {
+    const double t = sum + v;
+    if (std::abs(sum) >= std::abs(v))
+      c += (sum - t) + v;
+    else
+      c += (v - t) + sum;
+    sum = t;
+  }
+  double value() const { return sum + c; }
+};
+}  // namespace
+
+InflatableSheet::InflatableSheet(SheetMesh mesh, SheetPhysics physics) : mesh_(std::move(mesh)) {
+  const Index n = mesh_.num_vertices(), m = mesh_.num_faces();
+  if (static_cast<Index>(mesh_.fused.size()) != n)
+    throw_internal("InflatableSheet: fused flags do not match the vertex count");
+  if (m == 0) throw_input("sheet has no triangles");
+  for (Index f = 0; f < m; ++f)
+    for (int k = 0; k < 3; ++k)
+      if (mesh_.F(f, k) < 0 || mesh_.F(f, k) >= n) throw_internal("InflatableSheet: face index out of range");
+  set_physics(physics);
+  build_topology();
+  build_rest();
+}
+
+void InflatableSheet::set_physics(const SheetPhysics& p) {
+  physics_ = p;
+  membrane_.stiffness = p.stiffness();
+  membrane_.relax_eps = p.relax_eps;
+  membrane_.tension_field = p.tension_field;
+}
+
+void InflatableSheet::build_topology() {
+  const Index n = mesh_.num_vertices(), m = mesh_.num_faces();
+  top_.assign(static_cast<std::size_t>(n), -1);
+  bottom_.assign(static_cast<std::size_t>(n), -1);
+  int next = 0;
+  for (Index v = 0; v < n; ++v) {
+    top_[v] = next++;
+    bottom_[v] = mesh_.fused[v] ? top_[v] : next++;
+  }
+  num_nodes_ = next;
+  wall_face_.assign(static_cast<std::size_t>(m), 0);
+  Index tube_faces = 0;
+  for (Index f = 0; f < m; ++f) {
+    wall_face_[f] = mesh_.is_wall_face(f) ? 1 : 0;
+    tube_faces += !wall_face_[f];
+  }
+  if (tube_faces == 0) throw_input("sheet has no air channel (every triangle is fused)");
+  elem_nodes_.resize(static_cast<std::size_t>(6 * m));
+  for (Index f = 0; f < m; ++f)
+    for (int k = 0; k < 3; ++k) {
+      elem_nodes_[3 * f + k] = top_[mesh_.F(f, k)];
+      elem_nodes_[3 * (m + f) + k] = bottom_[mesh_.F(f, k)];
+    }
+  // Greedy element colouring: elements of one colour share no node, so they scatter without races.
+  std::vector<std::uint64_t> used(static_cast<std::size_t>(num_nodes_), 0);
+  std::vector<int> colour(static_cast<std::size_t>(2 * m), 0);
+  int ncol = 0;
+  for (Index e = 0; e < 2 * m; ++e) {
+    const int* nd = &elem_nodes_[3 * e];
+    const std::uint64_t mask = used[nd[0]] | used[nd[1]] | used[nd[2]];
+    int c = 0;
+    while (c < 64 && (mask >> c & 1u)) ++c;
+    if (c == 64) throw_internal("element colouring needs more than 64 colours (vertex of huge valence)");
+    colour[e] = c;
+    for (int k = 0; k < 3; ++k) used[nd[k]] |= std::uint64_t(1) << c;
+    ncol = std::max(ncol, c + 1);
+  }
+  colours_.assign(static_cast<std::size_t>(ncol), {});
+  for (Index e = 0; e < 2 * m; ++e) colours_[colour[e]].push_back(e);
+  scatter_.build(num_nodes_, {{&elem_nodes_, 3}});
+
+  // Boundary loops from boundary edges (edges with one incident face), following face orientation.
+  std::map<std::pair<int, int>, int> edge_count;
+  for (Index f = 0; f < m; ++f)
+    for (int k = 0; k < 3; ++k) {
+      int a = mesh_.F(f, k), b = mesh_.F(f, (k + 1) % 3);
+      edge_count[{std::min(a, b), std::max(a, b)}]++;
+    }
+  std::map<int, int> next_of;
+  for (Index f = 0; f < m; ++f)
+    for (int k = 0; k < 3; ++k) {
+      int a = mesh_.F(f, k), b = mesh_.F(f, (k + 1) % 3);
+      if (edge_count[{std::min(a, b), std::max(a, b)}] == 1) next_of[a] = b;
+    }
+  loops_.clear();
+  std::map<int, char> visited;
+  for (const auto& [start, nb] : next_of) {
+    (void)nb;
+    if (visited[start]) continue;
+    std::vector<Index> loop;
+    int v = start;
+    while (!visited[v]) {
+      visited[v] = 1;
+      loop.push_back(v);
+      auto it = next_of.find(v);
+      if (it == next_of.end()) break;
+      v = it->second;
+    }
+    loops_.push_back(std::move(loop));
+  }
+  auto loop_length = [&](const std::vector<Index>& l) {
+    double len = 0;
+    for (std::size_t i = 0; i < l.size(); ++i)
+      len += (mesh_.V.row(l[i]) - mesh_.V.row(l[(i + 1) % l.size()])).norm();
+    return len;
+  };
+  std::stable_sort(loops_.begin(), loops_.end(),
+                   [&](const auto& a, const auto& b) { return loop_length(a) > loop_length(b); });
+}
+
+void InflatableSheet::build_rest() {
+  const Index m = mesh_.num_faces();
+  rest_.resize(static_cast<std::size_t>(m));
+  for (Index f = 0; f < m; ++f) {
+    const Vec2 p0 = mesh_.V.row(mesh_.F(f, 0)).transpose();
+    const Vec2 p1 = mesh_.V.row(mesh_.F(f, 1)).transpose();
+    const Vec2 p2 = mesh_.V.row(mesh_.F(f, 2)).transpose();
+    const double a2 = (p1 - p0).x() * (p2 - p0).y() - (p1 - p0).y() * (p2 - p0).x();
+    if (!(a2 > 0))
+      throw_input("sheet: triangle " + std::to_string(f) + " is degenerate or clockwise (signed area " +
+                  std::to_string(a2 / 2) + " mm^2)");
+    rest_[f] = make_rest_triangle(p0, p1, p2);
+  }
+}
+
+void InflatableSheet::set_rest_positions(const MatX2& V) {
+  if (V.rows() != mesh_.V.rows()) throw_internal("set_rest_positions: wrong vertex count");
+  mesh_.V = V;
+  build_rest();
+}
+
+Index InflatableSheet::num_wall_faces() const {
+  return std::accumulate(wall_face_.begin(), wall_face_.end(), Index(0));
+}
+
+double InflatableSheet::rest_area() const {
+  double a = 0;
+  for (const auto& r : rest_) a += r.area;
+  return a;
+}
+
+double InflatableSheet::wall_rest_area() const {
+  double a = 0;
+  for (std::size_t f = 0; f < rest_.size(); ++f)
+    if (wall_face_[f]) a += rest_[f].area;
+  return a;
+}
+
+VecX InflatableSheet::flat_state() const {
+  MatX3 P(mesh_.num_vertices(), 3);
+  P.leftCols<2>() = mesh_.V;
+  P.col(2).setZero();
+  return state_from_positions(P);
+}
+
+VecX InflatableSheet::state_from_positions(const MatX3& P) const {
+  if (P.rows() != mesh_.num_vertices()) throw_internal("state_from_positions: wrong vertex count");
+  VecX x(num_vars());
+  for (Index v = 0; v < mesh_.num_vertices(); ++v) {
+    x.segment<3>(3 * top_[v]) = P.row(v).transpose();
+    x.segment<3>(3 * bottom_[v]) = P.row(v).transpose();
+  }
+  return x;
+}
+
+MatX3 InflatableSheet::positions(const VecX& x, int s) const {
+  MatX3 P(mesh_.num_vertices(), 3);
+  for (Index v = 0; v < mesh_.num_vertices(); ++v) P.row(v) = x.segment<3>(3 * node(s, v)).transpose();
+  return P;
+}
+
+void InflatableSheet::set_attraction(MatX3 targets, std::vector<double> weights) {
+  const Index n = mesh_.num_vertices();
+  if (targets.rows() != n || static_cast<Index>(weights.size()) != n)
+    throw_internal("set_attraction: sizes do not match the vertex count");
+  clear_attraction();
+  for (Index v = 0; v < n; ++v) {
+    if (!(weights[v] > 0)) continue;
+    // Attraction acts on the sheet's midsurface at fused vertices (both sheets share the node); tube
+    // vertices attract their top copy.
+    att_nodes_.push_back(top_[v]);
+    att_targets_.push_back(targets.row(v).transpose());
+    att_weights_.push_back(weights[v]);
+  }
+}
+
+void InflatableSheet::clear_attraction() {
+  att_nodes_.clear();
+  att_targets_.clear();
+  att_weights_.clear();
+}
+
+Mat3 InflatableSheet::corners(const VecX& x, Index e) const {
+  Mat3 X;
+  const int* nd = &elem_nodes_[3 * e];
+  for (int k = 0; k < 3; ++k) X.col(k) = x.segment<3>(3 * nd[k]);
+  return X;
+}
+
+EnergyTerms InflatableSheet::energy(const VecX& x) const {
+  const Index m = mesh_.num_faces();
+  const int nt = num_threads();
+  std::vector<CompensatedSum> mem(static_cast<std::size_t>(nt)), pre(static_cast<std::size_t>(nt));
+  parallel_for(2 * m, [&](Index e) {
+    const int t = this_thread_index();
+    const Index f = e < m ? e : e - m;
+    const Mat3 X = corners(x, e);
+    mem[t].add(membrane_element(X, rest_[f], membrane_, nullptr, nullptr));
+    if (!wall_face_[f]) pre[t].add(pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, nullptr));
+  });
+  EnergyTerms terms;
+  CompensatedSum sm, sp, sa;
+  for (int t = 0; t < nt; ++t) {
+    sm.add(mem[t].value());
+    sp.add(pre[t].value());
+  }
+  for (std::size_t i = 0; i < att_nodes_.size(); ++i)
+    sa.add(attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], nullptr, nullptr));
+  terms.membrane = sm.value();
+  terms.pressure = sp.value();
+  terms.attraction = sa.value();
+  return terms;
+}
+
+void InflatableSheet::gradient(const VecX& x, VecX& g) const {
+  const Index m = mesh_.num_faces();
+  g.setZero(num_vars());
+  for (const auto& col : colours_) {
+    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
+      const Index e = col[i];
+      const Index f = e < m ? e : e - m;
+      const Mat3 X = corners(x, e);
+      Vec9 ge, gp;
+      membrane_element(X, rest_[f], membrane_, &ge, nullptr);
+      if (!wall_face_[f]) {
+        pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, &gp, nullptr);
+        ge += gp;
+      }
+      const int* nd = &elem_nodes_[3 * e];
+      for (int k = 0; k < 3; ++k) g.segment<3>(3 * nd[k]) += ge.segment<3>(3 * k);
+    });
+  }
+  for (std::size_t i = 0; i < att_nodes_.size(); ++i) {
+    Vec3 ga;
+    attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], &ga, nullptr);
+    g.segment<3>(3 * att_nodes_[i]) += ga;
+  }
+}
+
+void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double scale) const {
+  const Index m = mesh_.num_faces();
+  const auto& pat = scatter_.pattern();
+  if (static_cast<Index>(values.size()) != pat.nnz()) values.assign(static_cast<std::size_t>(pat.nnz()), 0.0);
+  for (const auto& col : colours_) {
+    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
+      const Index e = col[i];
+      const Index f = e < m ? e : e - m;
+      const Mat3 X = corners(x, e);
+      Mat9 He, Hp;
+      membrane_element(X, rest_[f], membrane_, nullptr, &He);
+      if (!wall_face_[f]) {
+        pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, &Hp);
+        He += Hp;
+      }
+      He *= scale;
+      scatter_.scatter<3>(0, e, He, &elem_nodes_[3 * e], values.data());
+    });
+  }
+  for (std::size_t i = 0; i < att_nodes_.size(); ++i) {
+    Mat3 Ha;
+    attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], nullptr, &Ha);
+    const Index n0 = 3 * Index(att_nodes_[i]);
+    for (int c = 0; c < 3; ++c)
+      for (int r = 0; r <= c; ++r) values[pat.find(n0 + r, n0 + c)] += scale * Ha(r, c);
+  }
+}
+
+double InflatableSheet::volume(const VecX& x) const {
+  const Index m = mesh_.num_faces();
+  CompensatedSum s;
+  for (Index f = 0; f < m; ++f) {
+    if (wall_face_[f]) continue;
+    s.add(volume_element(corners(x, f), 1.0));
+    s.add(volume_element(corners(x, m + f), -1.0));
+  }
+  return s.value();
+}
+
+void InflatableSheet::face_stretches(const VecX& x, int s, MatX2& sigma, std::vector<int>& state) const {
+  const Index m = mesh_.num_faces();
+  sigma.resize(m, 2);
+  state.assign(static_cast<std::size_t>(m), 0);
+  parallel_for(m, [&](Index f) {
+    const Mat3 X = corners(x, s == 0 ? f : m + f);
+    sigma.row(f) = principal_stretches(X, rest_[f]).transpose();
+    state[f] = static_cast<int>(tension_state(X, rest_[f]));
+  });
+}
+
+}  // namespace inflatable::sheet

@@ -1,0 +1,263 @@
+#include "inflatable/simulate/simulate.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include <Eigen/Geometry>
+
+#include "inflatable/core/error.hpp"
+#include "inflatable/core/log.hpp"
+#include "inflatable/sheet/mesher.hpp"
+#include "inflatable/simulate/inflation_problem.hpp"
+
+namespace inflatable::simulate {
+
+using T = ConfigRule::Type;
+
+const Json& default_config() {
+  static const Json d = Json::parse(R"({
+    "physics": {
+      "youngs_modulus_mpa": 300.0,
+      "thickness_mm": 0.075,
+      "pressure_mpa": 0.025,
+      "tension_field": true,
+      "relaxed_stiffness_eps": 1e-6
+    },
+    "mesh": {
+      "max_triangle_area_mm2": 0.0,
+      "min_angle_deg": 20.0,
+      "wall_interior_vertices": false,
+      "spurious_edge_min_rel_length": 0.3
+    },
+    "boundary": { "mode": "free", "loops": [] },
+    "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
+    "attraction": { "weight": 0.0 },
+    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25 }
+  })");
+  return d;
+}
+
+const std::vector<ConfigRule>& config_rules() {
+  static const std::vector<ConfigRule> r = {
+      {"/physics/youngs_modulus_mpa", T::Number, 0, 1e7, true, {}, "Young's modulus E of the film (MPa)"},
+      {"/physics/thickness_mm", T::Number, 0, 100, true, {}, "film thickness h (mm); membrane stiffness k = E h / 6"},
+      {"/physics/pressure_mpa", T::Number, 0, 100, true, {}, "inflation pressure p (MPa; 0.025 MPa = 0.25 bar)"},
+      {"/physics/tension_field", T::Boolean, 0, 0, false, {}, "tension-field relaxation (film wrinkles instead of resisting compression)"},
+      {"/physics/relaxed_stiffness_eps", T::Number, 0, 1, false, {}, "Hessian-only stiffness of slack/wrinkled directions, relative to k"},
+      {"/mesh/max_triangle_area_mm2", T::Number, 0, 1e12, false, {}, "largest tube triangle (mm^2); 0 = sheet bounding-box area / 5000"},
+      {"/mesh/min_angle_deg", T::Number, 0, 33, false, {}, "minimum triangle angle in the tubes (degrees)"},
+      {"/mesh/wall_interior_vertices", T::Boolean, 0, 0, false, {}, "allow vertices inside walls (default: walls are meshed from their outline only)"},
+      {"/mesh/spurious_edge_min_rel_length", T::Number, 0, 10, false, {}, "tube edges joining two wall vertices longer than this x mean edge length are split"},
+      {"/boundary/mode", T::String, 0, 0, false, {"free", "fixed_boundary", "fixed_outer", "fixed_loops"}, "boundary conditions"},
+      {"/boundary/loops", T::IntegerArray, 0, 1e9, false, {}, "for fixed_loops: boundary loop indices (0 = outer, others by decreasing length)"},
+      {"/start/shape", T::String, 0, 0, false, {"dome", "flat"}, "start shape: a low dome (breaks the up/down symmetry of the whole sheet at once) or flat"},
+      {"/start/dome_height", T::Number, 0, 1, false, {}, "dome height relative to the sheet's bounding-box diagonal (shape dome)"},
+      {"/start/perturbation", T::Number, 0, 1, false, {}, "amplitude of the seeded start perturbation, relative to the sheet's bounding-box diagonal"},
+      {"/start/seed", T::Integer, 0, 4294967295.0, false, {}, "seed of the start perturbation"},
+      {"/attraction/weight", T::Number, 0, 1e12, false, {}, "target attraction weight (nondimensional, ALGORITHMS.md 1.6); needs --attraction-targets"},
+      {"/newton/max_iterations", T::Integer, 1, 1e9, false, {}, "Newton iteration limit"},
+      {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the nondimensional gradient norm"},
+      {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
+      {"/newton/max_backtracks", T::Integer, 1, 200, false, {}, "line-search halvings before the gradient-descent fallback"},
+  };
+  return r;
+}
+
+std::vector<Index> boundary_fixed_vars(const sheet::InflatableSheet& sheet, const std::string& mode,
+                                       const std::vector<int>& loops, std::vector<int>& pins) {
+  std::vector<Index> fixed;
+  pins.clear();
+  const auto& bl = sheet.boundary_loops();
+  auto fix_loop = [&](std::size_t li) {
+    for (Index v : bl[li])
+      for (int c = 0; c < 3; ++c) fixed.push_back(3 * Index(sheet.node(0, v)) + c);
+  };
+  if (mode == "free") {
+    const MatX2& V = sheet.mesh().V;
+    const Vec2 centroid = V.colwise().mean().transpose();
+    Index c = 0, p = 0, q = 0;
+    (V.rowwise() - centroid.transpose()).rowwise().squaredNorm().minCoeff(&c);
+    (V.rowwise() - V.row(c)).rowwise().squaredNorm().maxCoeff(&p);
+    const Vec2 dir = (V.row(p) - V.row(c)).normalized().transpose();
+    double best = -1;
+    for (Index v = 0; v < V.rows(); ++v) {
+      const Vec2 r = (V.row(v) - V.row(c)).transpose();
+      const double dist = std::abs(dir.x() * r.y() - dir.y() * r.x());
+      if (dist > best) {
+        best = dist;
+        q = v;
+      }
+    }
+    pins = {static_cast<int>(c), static_cast<int>(p), static_cast<int>(q)};
+    const Index nc = sheet.node(0, c), np = sheet.node(0, p), nq = sheet.node(0, q);
+    fixed = {3 * nc, 3 * nc + 1, 3 * nc + 2, 3 * np + 1, 3 * np + 2, 3 * nq + 2};
+  } else if (mode == "fixed_boundary") {
+    for (std::size_t li = 0; li < bl.size(); ++li) fix_loop(li);
+  } else if (mode == "fixed_outer") {
+    if (!bl.empty()) fix_loop(0);
+  } else if (mode == "fixed_loops") {
+    if (loops.empty()) throw_config("/boundary/loops: fixed_loops needs at least one loop index");
+    for (int li : loops) {
+      if (li < 0 || static_cast<std::size_t>(li) >= bl.size())
+        throw_config("/boundary/loops: loop " + std::to_string(li) + " does not exist (the sheet has " +
+                     std::to_string(bl.size()) + " boundary loops)");
+      fix_loop(static_cast<std::size_t>(li));
+    }
+  } else {
+    throw_config("/boundary/mode: unknown mode '" + mode + "'");
+  }
+  std::sort(fixed.begin(), fixed.end());
+  fixed.erase(std::unique(fixed.begin(), fixed.end()), fixed.end());
+  return fixed;
+}
+
+namespace {
+// Rigid frame that puts pin c at the origin, pin p on +x and pin q in the xy-plane.
+struct RigidFrame {
+  Mat3 R = Mat3::Identity();
+  Vec3 origin = Vec3::Zero();
+  Vec3 to_local(const Vec3& x) const { return R * (x - origin); }
+  Vec3 to_global(const Vec3& x) const { return R.transpose() * x + origin; }
+};
+
+RigidFrame pin_frame(const Vec3& c, const Vec3& p, const Vec3& q) {
+  RigidFrame f;
+  f.origin = c;
+  const Vec3 e1 = (p - c).normalized();
+  Vec3 e3 = e1.cross(q - c);
+  if (e3.norm() < 1e-300) e3 = Vec3::UnitZ();
+  e3.normalize();
+  const Vec3 e2 = e3.cross(e1);
+  f.R.row(0) = e1.transpose();
+  f.R.row(1) = e2.transpose();
+  f.R.row(2) = e3.transpose();
+  return f;
+}
+
+void apply_frame(const sheet::InflatableSheet& sheet, VecX& x, const RigidFrame& f, bool to_local) {
+  for (Index n = 0; n < sheet.num_nodes(); ++n) {
+    const Vec3 v = x.segment<3>(3 * n);
+    x.segment<3>(3 * n) = to_local ? f.to_local(v) : f.to_global(v);
+  }
+}
+}  // namespace
+
+SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const SimulateProgress& progress) {
+  SimulateResult res;
+  Stopwatch tm;
+  if (input.has_mesh) {
+    res.mesh = input.mesh;
+  } else {
+    sheet::MeshingOptions mo;
+    mo.max_area_mm2 = cfg["mesh"]["max_triangle_area_mm2"].get<double>();
+    mo.min_angle_deg = cfg["mesh"]["min_angle_deg"].get<double>();
+    mo.wall_interior_vertices = cfg["mesh"]["wall_interior_vertices"].get<bool>();
+    mo.spurious_edge_min_rel_length = cfg["mesh"]["spurious_edge_min_rel_length"].get<double>();
+    res.mesh = sheet::mesh_layout(input.layout, mo);
+  }
+  res.t_mesh = tm.seconds();
+
+  Stopwatch ts;
+  sheet::SheetPhysics ph;
+  ph.youngs_modulus = cfg["physics"]["youngs_modulus_mpa"].get<double>();
+  ph.thickness = cfg["physics"]["thickness_mm"].get<double>();
+  ph.pressure = cfg["physics"]["pressure_mpa"].get<double>();
+  ph.tension_field = cfg["physics"]["tension_field"].get<bool>();
+  ph.relax_eps = cfg["physics"]["relaxed_stiffness_eps"].get<double>();
+  res.physics = ph;
+  sheet::InflatableSheet sheet(res.mesh, ph);
+  res.sim_dof = sheet.num_vars();
+  spdlog::info("sheet: {} vertices, {} triangles ({} wall), {} simulation DoF", res.mesh.num_vertices(),
+               res.mesh.num_faces(), sheet.num_wall_faces(), res.sim_dof);
+
+  // Start state: flat (or the given positions), both sheets separated by a small seeded perturbation.
+  VecX x = input.has_initial ? sheet.state_from_positions(input.initial_positions) : sheet.flat_state();
+  const MatX2& V = res.mesh.V;
+  const double L = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  const double amp = cfg["start"]["perturbation"].get<double>() * L;
+  std::mt19937_64 rng(cfg["start"]["seed"].get<std::uint64_t>());
+  if (!input.has_initial && cfg["start"]["shape"].get<std::string>() == "dome") {
+    // Paraboloid cap over the sheet's bounding circle: z = h (1 - r^2 / R^2), h = dome_height * L.
+    const Vec2 centre = 0.5 * (V.colwise().maxCoeff() + V.colwise().minCoeff()).transpose();
+    const double R2 = (V.rowwise() - centre.transpose()).rowwise().squaredNorm().maxCoeff();
+    const double h = cfg["start"]["dome_height"].get<double>() * L;
+    for (Index v = 0; v < res.mesh.num_vertices(); ++v) {
+      const double z = h * (1.0 - (V.row(v) - centre.transpose()).squaredNorm() / std::max(R2, 1e-300));
+      x[3 * sheet.node(0, v) + 2] += z;
+      if (!res.mesh.fused[v]) x[3 * sheet.node(1, v) + 2] += z;
+    }
+  }
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  for (Index v = 0; v < res.mesh.num_vertices(); ++v) {
+    // A common random offset breaks the up/down symmetry of the whole sheet; tube vertices also get a
+    // separation of the two sheets so that pressure has a volume to act on from the first step.
+    const double common = amp * (U(rng) - 0.5) * 0.1;
+    const double sep = res.mesh.fused[v] ? 0.0 : amp * (0.5 + 0.5 * U(rng));
+    x[3 * sheet.node(0, v) + 2] += common + sep;
+    if (!res.mesh.fused[v]) x[3 * sheet.node(1, v) + 2] += common - sep;
+  }
+
+  // Attraction.
+  const double w_att = cfg["attraction"]["weight"].get<double>();
+  if (w_att > 0) {
+    if (!input.has_targets) throw_config("/attraction/weight: a positive weight needs attraction targets (--attraction-targets)");
+    // Nondimensional weight (ALGORITHMS.md 1.6): E_att = w k A_sheet / (A_wall l^2) * 1/2 sum A_v |x - t|^2
+    // with l the mean wall edge length, so that w = 1 balances the membrane at a deviation of about l.
+    std::vector<double> area(static_cast<std::size_t>(res.mesh.num_vertices()), 0.0);
+    double lsum = 0;
+    Index lcount = 0;
+    for (Index f = 0; f < res.mesh.num_faces(); ++f) {
+      const Vec2 a = V.row(res.mesh.F(f, 0)), b = V.row(res.mesh.F(f, 1)), c = V.row(res.mesh.F(f, 2));
+      const double A = 0.5 * std::abs((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+      for (int k = 0; k < 3; ++k) area[res.mesh.F(f, k)] += A / 3;
+      if (sheet.is_wall_face(f)) {
+        lsum += (b - a).norm() + (c - b).norm() + (a - c).norm();
+        lcount += 3;
+      }
+    }
+    const double l = lcount ? lsum / lcount : L / 100;
+    const double wall_area = std::max(sheet.wall_rest_area(), 1e-300);
+    const double scale = w_att * ph.stiffness() * sheet.rest_area() / (wall_area * l * l);
+    std::vector<double> w(area.size(), 0.0);
+    for (std::size_t v = 0; v < area.size(); ++v)
+      if (res.mesh.fused[v]) w[v] = scale * area[v];
+    sheet.set_attraction(input.attraction_targets, w);
+  }
+
+  // Boundary conditions.
+  std::vector<int> loops = cfg["boundary"]["loops"].get<std::vector<int>>();
+  const std::string mode = cfg["boundary"]["mode"].get<std::string>();
+  std::vector<Index> fixed = boundary_fixed_vars(sheet, mode, loops, res.pinned_vertices);
+  if (mode == "free" && sheet.has_attraction()) fixed.clear();  // attraction anchors the sheet itself
+  RigidFrame frame;
+  const bool use_frame = mode == "free" && !fixed.empty();
+  if (use_frame) {
+    const auto& pv = res.pinned_vertices;
+    frame = pin_frame(x.segment<3>(3 * sheet.node(0, pv[0])), x.segment<3>(3 * sheet.node(0, pv[1])),
+                      x.segment<3>(3 * sheet.node(0, pv[2])));
+    apply_frame(sheet, x, frame, true);
+  }
+  res.fixed_vars = static_cast<Index>(fixed.size());
+  InflationProblem problem(sheet, fixed);
+  solve::NewtonOptions no;
+  no.max_iterations = cfg["newton"]["max_iterations"].get<int>();
+  no.grad_tol = cfg["newton"]["grad_tol"].get<double>();
+  no.beta = cfg["newton"]["beta"].get<double>();
+  no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
+  solve::NewtonSolver newton(problem, no);
+  res.t_setup = ts.seconds();
+
+  Stopwatch tsol;
+  VecX xs = problem.to_scaled(x);
+  res.report = newton.solve(xs, progress);
+  res.t_solve = tsol.seconds();
+  x = problem.from_scaled(xs);
+  if (use_frame) apply_frame(sheet, x, frame, false);
+  res.terms = sheet.energy(x);
+  res.volume_mm3 = sheet.volume(x);
+  res.x = std::move(x);
+  return res;
+}
+
+}  // namespace inflatable::simulate

@@ -1,0 +1,125 @@
+#include "inflatable/solve/cholmod.hpp"
+
+#include <cholmod.h>
+
+#include <cstring>
+
+#include "inflatable/core/error.hpp"
+
+namespace inflatable::solve {
+
+struct CholmodSolver::Impl {
+  cholmod_common c{};
+  cholmod_sparse* A = nullptr;
+  cholmod_factor* L = nullptr;
+  Ordering ordering;
+  bool factor_ok = false;
+  Index n = 0;
+
+  explicit Impl(Ordering o) : ordering(o) {
+    cholmod_l_start(&c);
+    c.supernodal = CHOLMOD_SUPERNODAL;
+    c.final_ll = 0;
+    c.quick_return_if_not_posdef = 1;
+    c.print = 0;
+    c.error_handler = nullptr;
+    switch (ordering) {
+      case Ordering::Auto:
+        break;
+      case Ordering::Amd:
+        c.nmethods = 1;
+        c.method[0].ordering = CHOLMOD_AMD;
+        c.postorder = 1;
+        break;
+      case Ordering::Metis:
+        c.nmethods = 1;
+        c.method[0].ordering = CHOLMOD_METIS;
+        c.postorder = 1;
+        break;
+      case Ordering::Nesdis:
+        c.nmethods = 1;
+        c.method[0].ordering = CHOLMOD_NESDIS;
+        c.postorder = 1;
+        break;
+    }
+  }
+  ~Impl() {
+    if (L) cholmod_l_free_factor(&L, &c);
+    if (A) cholmod_l_free_sparse(&A, &c);
+    cholmod_l_finish(&c);
+  }
+};
+
+CholmodSolver::CholmodSolver(Ordering ordering) : impl_(std::make_unique<Impl>(ordering)) {}
+CholmodSolver::~CholmodSolver() = default;
+
+bool CholmodSolver::analyzed() const { return impl_->L != nullptr; }
+bool CholmodSolver::factorized() const { return impl_->factor_ok; }
+
+void CholmodSolver::analyze(const SparsityPattern& p) {
+  Impl& m = *impl_;
+  if (m.L) cholmod_l_free_factor(&m.L, &m.c);
+  if (m.A) cholmod_l_free_sparse(&m.A, &m.c);
+  m.factor_ok = false;
+  m.n = p.n;
+  m.A = cholmod_l_allocate_sparse(static_cast<size_t>(p.n), static_cast<size_t>(p.n),
+                                  static_cast<size_t>(p.nnz()), /*sorted*/ 1, /*packed*/ 1, /*stype*/ 1,
+                                  CHOLMOD_REAL, &m.c);
+  if (!m.A) throw_internal("CHOLMOD: cannot allocate a " + std::to_string(p.n) + " x " + std::to_string(p.n) +
+                           " matrix with " + std::to_string(p.nnz()) + " nonzeros");
+  auto* cp = static_cast<SuiteSparse_long*>(m.A->p);
+  auto* ri = static_cast<SuiteSparse_long*>(m.A->i);
+  for (Index j = 0; j <= p.n; ++j) cp[j] = static_cast<SuiteSparse_long>(p.col_ptr[j]);
+  for (Index k = 0; k < p.nnz(); ++k) ri[k] = static_cast<SuiteSparse_long>(p.row_idx[k]);
+  std::memset(m.A->x, 0, sizeof(double) * static_cast<size_t>(p.nnz()));
+  m.L = cholmod_l_analyze(m.A, &m.c);
+  if (!m.L || m.c.status < CHOLMOD_OK)
+    throw_internal("CHOLMOD: symbolic analysis failed (status " + std::to_string(m.c.status) + ")");
+}
+
+bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
+  Impl& m = *impl_;
+  if (!m.L) throw_internal("CholmodSolver::factorize called before analyze");
+  if (static_cast<Index>(values.size()) != static_cast<Index>(m.A->nzmax))
+    throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
+  std::memcpy(m.A->x, values.data(), sizeof(double) * values.size());
+  double beta[2] = {shift, 0.0};
+  const int ok = cholmod_l_factorize_p(m.A, beta, nullptr, 0, m.L, &m.c);
+  m.factor_ok = ok && m.c.status == CHOLMOD_OK && m.L->minor == m.L->n;
+  if (!m.factor_ok && m.c.status != CHOLMOD_NOT_POSDEF && m.c.status < CHOLMOD_OK)
+    throw_internal("CHOLMOD: numeric factorization failed (status " + std::to_string(m.c.status) + ")");
+  return m.factor_ok;
+}
+
+void CholmodSolver::solve(const VecX& b, VecX& x) const {
+  Impl& m = *impl_;
+  if (!m.factor_ok) throw_internal("CholmodSolver::solve called without a valid factorization");
+  if (b.size() != m.n) throw_internal("CholmodSolver::solve: right-hand side has the wrong size");
+  cholmod_dense B{};
+  B.nrow = B.ncol = 0;
+  B.nrow = static_cast<size_t>(m.n);
+  B.ncol = 1;
+  B.nzmax = static_cast<size_t>(m.n);
+  B.d = static_cast<size_t>(m.n);
+  B.x = const_cast<double*>(b.data());
+  B.xtype = CHOLMOD_REAL;
+  B.dtype = CHOLMOD_DOUBLE;
+  cholmod_dense* X = cholmod_l_solve(CHOLMOD_A, m.L, &B, &m.c);
+  if (!X) throw_internal("CHOLMOD: solve failed");
+  x = Eigen::Map<VecX>(static_cast<double*>(X->x), m.n);
+  cholmod_l_free_dense(&X, &m.c);
+}
+
+double CholmodSolver::factor_nnz() const { return impl_->c.lnz; }
+
+std::string CholmodSolver::ordering_name() const {
+  switch (impl_->ordering) {
+    case Ordering::Auto: return "auto";
+    case Ordering::Amd: return "amd";
+    case Ordering::Metis: return "metis";
+    case Ordering::Nesdis: return "nesdis";
+  }
+  return "?";
+}
+
+}  // namespace inflatable::solve

@@ -1,0 +1,269 @@
+#include "inflatable/solve/newton.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "inflatable/core/error.hpp"
+#include "inflatable/core/log.hpp"
+
+namespace inflatable::solve {
+
+std::string to_string(NewtonStatus s) {
+  switch (s) {
+    case NewtonStatus::Converged: return "converged";
+    case NewtonStatus::MaxIterations: return "max_iterations";
+    case NewtonStatus::LineSearchFailed: return "line_search_failed";
+    case NewtonStatus::ShiftDiverged: return "shift_diverged";
+    case NewtonStatus::NonFinite: return "non_finite";
+  }
+  return "unknown";
+}
+
+NewtonSolver::NewtonSolver(Problem& problem, NewtonOptions options)
+    : problem_(problem), options_(options), cholmod_(options.ordering), beta_(options.beta) {}
+
+NewtonSolver::~NewtonSolver() = default;
+
+void NewtonSolver::prepare() {
+  const Index n = problem_.num_vars();
+  const SparsityPattern& full = problem_.hessian_pattern();
+  if (full.n != n) throw_internal("Newton: Hessian pattern size does not match the number of variables");
+  std::vector<char> fixed(static_cast<std::size_t>(n), 0);
+  for (Index v : problem_.fixed_vars()) {
+    if (v < 0 || v >= n) throw_internal("Newton: fixed variable out of range");
+    fixed[v] = 1;
+  }
+  free_.clear();
+  reduced_of_.assign(static_cast<std::size_t>(n), -1);
+  for (Index i = 0; i < n; ++i)
+    if (!fixed[i]) {
+      reduced_of_[i] = static_cast<Index>(free_.size());
+      free_.push_back(i);
+    }
+  const Index nf = static_cast<Index>(free_.size());
+  reduced_.n = nf;
+  reduced_.col_ptr.assign(static_cast<std::size_t>(nf + 1), 0);
+  reduced_.row_idx.clear();
+  value_map_.clear();
+  // Columns of the reduced matrix, in order of the free variables (monotone map keeps rows sorted).
+  for (Index jf = 0; jf < nf; ++jf) {
+    const Index j = free_[jf];
+    for (Index k = full.col_ptr[j]; k < full.col_ptr[j + 1]; ++k) {
+      const Index i = full.row_idx[k];
+      if (reduced_of_[i] < 0) continue;
+      reduced_.row_idx.push_back(reduced_of_[i]);
+      value_map_.push_back(k);
+    }
+    reduced_.col_ptr[jf + 1] = static_cast<Index>(reduced_.row_idx.size());
+  }
+  diag_pos_.resize(static_cast<std::size_t>(nf));
+  for (Index jf = 0; jf < nf; ++jf) {
+    diag_pos_[jf] = reduced_.find(jf, jf);
+    if (diag_pos_[jf] < 0) throw_internal("Newton: Hessian pattern lacks a diagonal entry");
+  }
+  full_values_.assign(static_cast<std::size_t>(full.nnz()), 0.0);
+  reduced_values_.assign(static_cast<std::size_t>(reduced_.nnz()), 0.0);
+  cholmod_.analyze(reduced_);
+  prepared_ = true;
+}
+
+NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
+  NewtonReport rep;
+  Stopwatch total;
+  if (x.size() != problem_.num_vars()) throw_internal("Newton: initial guess has the wrong size");
+  if (!prepared_) {
+    Stopwatch t;
+    prepare();
+    rep.t_analyze = t.seconds();
+  }
+  const Index nf = static_cast<Index>(free_.size());
+  rep.free_vars = nf;
+  rep.factor_nnz = cholmod_.factor_nnz();
+  VecX g(x.size()), gf(nf), d(nf), step_full = VecX::Zero(x.size()), x_trial;
+  bool project = options_.adaptive_projection;
+  int pd_streak = 0, indef_streak = 0;
+  problem_.set_hessian_projection(project);
+
+  auto eval_energy = [&](const VecX& xv) {
+    Stopwatch t;
+    problem_.set_vars(xv);
+    const double e = problem_.energy();
+    rep.t_energy += t.seconds();
+    return e;
+  };
+
+  double mu = 0;  // LM damping (relative to the Hessian scale)
+  double E = eval_energy(x);
+  if (!std::isfinite(E)) {
+    rep.status = NewtonStatus::NonFinite;
+    rep.energy = E;
+    rep.t_total = total.seconds();
+    return rep;
+  }
+  for (int it = 0;; ++it) {
+    Stopwatch tg;
+    problem_.gradient(g);
+    rep.t_gradient += tg.seconds();
+    for (Index k = 0; k < nf; ++k) gf[k] = g[free_[k]];
+    const double gnorm = gf.norm();
+    rep.energy = E;
+    rep.grad_norm = gnorm;
+    rep.iterations = it;
+    if (!std::isfinite(gnorm)) {
+      rep.status = NewtonStatus::NonFinite;
+      break;
+    }
+    // Hessian at the iterate, factorized with an adaptive shift.
+    Stopwatch th;
+    std::fill(full_values_.begin(), full_values_.end(), 0.0);
+    problem_.hessian(full_values_);
+    for (std::size_t k = 0; k < value_map_.size(); ++k) reduced_values_[k] = full_values_[value_map_[k]];
+    rep.t_hessian += th.seconds();
+    double scale = 0;
+    for (Index p : diag_pos_) scale = std::max(scale, std::abs(reduced_values_[p]));
+    if (!(scale > 0) || !std::isfinite(scale)) scale = 1.0;
+    double tau = 0;
+    bool ok = false;
+    Stopwatch tf;
+    for (;;) {
+      ++rep.factorizations;
+      ok = cholmod_.factorize(reduced_values_, (tau + mu) * scale);
+      if (ok) break;
+      tau = std::max(4 * tau, beta_);
+      if (tau > options_.tau_max) break;
+    }
+    rep.t_factorize += tf.seconds();
+    last_shift_ = (tau + mu) * scale;
+    rep.last_tau = tau;
+    rep.last_damping = mu;
+    if (!ok) {
+      rep.status = NewtonStatus::ShiftDiverged;
+      break;
+    }
+    rep.hessian_pd = (tau == 0);
+    if (gnorm <= options_.grad_tol && tau == 0 && mu > 0) {
+      // Converged under damping: the unshifted Hessian must be positive definite too.
+      Stopwatch tf0;
+      ++rep.factorizations;
+      rep.hessian_pd = cholmod_.factorize(reduced_values_, 0.0);
+      if (rep.hessian_pd) {
+        last_shift_ = 0;
+      } else {
+        ++rep.factorizations;
+        cholmod_.factorize(reduced_values_, (tau + mu) * scale);  // keep a valid factor for the step
+      }
+      rep.t_factorize += tf0.seconds();
+    }
+    if (tau > 0) {
+      ++rep.shifted_iterations;
+      beta_ = std::max(tau / 2, options_.beta_min);
+    }
+    if (options_.adaptive_projection) {
+      // Exact Hessian indefinite -> count; projected Hessian PD -> count towards switching off.
+      if (tau == 0) {
+        ++pd_streak;
+        indef_streak = 0;
+      } else {
+        ++indef_streak;
+        pd_streak = 0;
+      }
+      if (project && pd_streak >= options_.project_off_after) {
+        project = false;
+        pd_streak = 0;
+        problem_.set_hessian_projection(false);
+      } else if (!project && indef_streak >= options_.project_on_after) {
+        project = true;
+        indef_streak = 0;
+        problem_.set_hessian_projection(true);
+      }
+    }
+    if (gnorm <= options_.grad_tol && rep.hessian_pd) {
+      rep.last_damping = 0;
+      rep.status = NewtonStatus::Converged;
+      break;
+    }
+    if (it >= options_.max_iterations) {
+      rep.status = NewtonStatus::MaxIterations;
+      break;
+    }
+    Stopwatch ts;
+    VecX rhs = -gf;
+    cholmod_.solve(rhs, d);
+    rep.t_solve += ts.seconds();
+
+    // Line search on the Newton direction, then gradient-descent fallbacks.
+    auto line_search = [&](const VecX& dir, double& alpha_out, double& E_out) {
+      const double slope = gf.dot(dir);
+      if (!(slope < 0)) return false;
+      double alpha = 1.0;
+      const double tiny = 1e-12 * std::max(1.0, std::abs(E));
+      for (int bt = 0; bt <= options_.max_backtracks; ++bt) {
+        step_full.setZero();
+        for (Index k = 0; k < nf; ++k) step_full[free_[k]] = alpha * dir[k];
+        x_trial = x + step_full;
+        const double Et = eval_energy(x_trial);
+        if (std::isfinite(Et) &&
+            (Et - E <= options_.armijo_c1 * alpha * slope || (-alpha * slope < tiny && Et - E <= tiny))) {
+          alpha_out = alpha;
+          E_out = Et;
+          return true;
+        }
+        ++rep.backtracks;
+        alpha *= 0.5;
+      }
+      return false;
+    };
+    double alpha = 0, E_new = E;
+    bool gd = false;
+    bool accepted = line_search(d, alpha, E_new);
+    if (!accepted) {
+      const double len = d.norm();
+      for (int k = 0; k < options_.gd_fallback_steps && !accepted; ++k) {
+        ++rep.gd_steps;
+        VecX dg = -gf * (len / std::max(gnorm, std::numeric_limits<double>::min()));
+        accepted = line_search(dg, alpha, E_new);
+        gd = true;
+        if (accepted) d = dg;
+      }
+    }
+    if (!accepted) {
+      problem_.set_vars(x);  // restore the problem's state at the last iterate
+      rep.status = NewtonStatus::LineSearchFailed;
+      break;
+    }
+    if (options_.adaptive_damping) {
+      // Quality of the quadratic model (unshifted Hessian) for the accepted step.
+      VecX s_acc = alpha * d, Hs;
+      symmetric_multiply(reduced_, reduced_values_, s_acc, Hs);
+      const double predicted = -(gf.dot(s_acc) + 0.5 * s_acc.dot(Hs));
+      const double actual = E - E_new;
+      const double rho = predicted > 0 ? actual / predicted : 0.0;
+      if (gd || alpha < 0.5 || rho < 0.25) {
+        mu = std::min(std::max(4 * mu, options_.damping_min), options_.damping_max);
+      } else if (alpha == 1.0 && rho > 0.75) {
+        mu = mu / 4 < options_.damping_min ? 0.0 : mu / 4;
+      }
+    }
+    x = x_trial;  // the state of the problem is at x_trial = x
+    E = E_new;
+    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, rep.last_damping, gd};
+    rep.history.push_back(rec);
+    if (on_iteration) on_iteration(rec);
+  }
+  rep.factor_nnz = cholmod_.factor_nnz();
+  rep.t_total = total.seconds();
+  return rep;
+}
+
+void NewtonSolver::solve_with_last_factorization(const VecX& b, VecX& y) const {
+  if (!cholmod_.factorized()) throw_internal("Newton: no factorization available for an adjoint solve");
+  const Index nf = static_cast<Index>(free_.size());
+  VecX bf(nf), yf;
+  for (Index k = 0; k < nf; ++k) bf[k] = b[free_[k]];
+  cholmod_.solve(bf, yf);
+  y.setZero(b.size());
+  for (Index k = 0; k < nf; ++k) y[free_[k]] = yf[k];
+}
+
+}  // namespace inflatable::solve

@@ -1,0 +1,89 @@
+#include "inflatable/solve/sparse.hpp"
+
+#include <algorithm>
+
+#include "inflatable/core/error.hpp"
+
+namespace inflatable::solve {
+
+Index SparsityPattern::find(Index row, Index col) const {
+  if (row > col) std::swap(row, col);
+  auto first = row_idx.begin() + col_ptr[col];
+  auto last = row_idx.begin() + col_ptr[col + 1];
+  auto it = std::lower_bound(first, last, row);
+  if (it == last || *it != row) return -1;
+  return static_cast<Index>(it - row_idx.begin());
+}
+
+void symmetric_multiply(const SparsityPattern& p, const std::vector<double>& values, const VecX& x, VecX& y) {
+  y.setZero(p.n);
+  for (Index j = 0; j < p.n; ++j) {
+    for (Index k = p.col_ptr[j]; k < p.col_ptr[j + 1]; ++k) {
+      const Index i = p.row_idx[k];
+      y[i] += values[k] * x[j];
+      if (i != j) y[j] += values[k] * x[i];
+    }
+  }
+}
+
+void BlockScatter::build(Index num_nodes, const std::vector<Family>& families) {
+  // Block adjacency: for each block column nb, the sorted set of block rows na <= nb.
+  std::vector<std::vector<int>> rows(static_cast<std::size_t>(num_nodes));
+  for (Index v = 0; v < num_nodes; ++v) rows[v].push_back(static_cast<int>(v));  // diagonal always present
+  for (const Family& fam : families) {
+    const std::vector<int>& nodes = *fam.nodes;
+    const Index ne = static_cast<Index>(nodes.size()) / fam.k;
+    for (Index e = 0; e < ne; ++e) {
+      const int* n = nodes.data() + e * fam.k;
+      for (int a = 0; a < fam.k; ++a)
+        for (int b = 0; b < fam.k; ++b) {
+          if (n[a] < 0 || n[b] < 0 || n[a] > n[b]) continue;
+          if (n[b] >= num_nodes) throw_internal("BlockScatter: node index out of range");
+          rows[n[b]].push_back(n[a]);
+        }
+    }
+  }
+  for (auto& r : rows) {
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+  }
+  // Scalar pattern.
+  pattern_.n = 3 * num_nodes;
+  pattern_.col_ptr.assign(static_cast<std::size_t>(pattern_.n + 1), 0);
+  for (Index nb = 0; nb < num_nodes; ++nb) {
+    const Index off = static_cast<Index>(rows[nb].size()) - 1;  // off-diagonal blocks (diagonal always present)
+    for (int c = 0; c < 3; ++c) pattern_.col_ptr[3 * nb + c + 1] = 3 * off + c + 1;
+  }
+  for (Index j = 0; j < pattern_.n; ++j) pattern_.col_ptr[j + 1] += pattern_.col_ptr[j];
+  pattern_.row_idx.resize(static_cast<std::size_t>(pattern_.col_ptr[pattern_.n]));
+  for (Index nb = 0; nb < num_nodes; ++nb) {
+    for (int c = 0; c < 3; ++c) {
+      Index k = pattern_.col_ptr[3 * nb + c];
+      for (int na : rows[nb]) {
+        if (na == nb) continue;
+        for (int r = 0; r < 3; ++r) pattern_.row_idx[k++] = 3 * Index(na) + r;
+      }
+      for (int r = 0; r <= c; ++r) pattern_.row_idx[k++] = 3 * nb + r;
+    }
+  }
+  // Element maps: offset of block row na inside block column nb.
+  rel_.clear();
+  for (const Family& fam : families) {
+    const std::vector<int>& nodes = *fam.nodes;
+    const Index ne = static_cast<Index>(nodes.size()) / fam.k;
+    std::vector<Index> rel(static_cast<std::size_t>(ne * fam.k * fam.k), -1);
+    for (Index e = 0; e < ne; ++e) {
+      const int* n = nodes.data() + e * fam.k;
+      for (int a = 0; a < fam.k; ++a)
+        for (int b = 0; b < fam.k; ++b) {
+          if (n[a] < 0 || n[b] < 0 || n[a] > n[b]) continue;
+          const std::vector<int>& r = rows[n[b]];
+          const Index pos = std::lower_bound(r.begin(), r.end(), n[a]) - r.begin();
+          rel[e * fam.k * fam.k + a * fam.k + b] = 3 * pos;  // diagonal block is last: pos = #off-diagonal
+        }
+    }
+    rel_.push_back(std::move(rel));
+  }
+}
+
+}  // namespace inflatable::solve
