@@ -2,6 +2,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <iostream>
 #include <sstream>
 
 #include "inflatable/cli/commands.hpp"
@@ -23,6 +24,7 @@ namespace {
 
 struct SimulateArgs {
   std::string layout, config, out, fused_points, hole_points, initial, targets;
+  bool print_config = false;
 };
 
 std::string lower_ext(const std::string& p) {
@@ -88,6 +90,10 @@ int run(const SimulateArgs& a) {
   if (!a.config.empty()) user = read_json_file(a.config, true);
   const Json cfg = resolve_config(simulate::default_config(), user, simulate::config_rules(),
                                   a.config.empty() ? std::string("built-in defaults") : a.config);
+  if (a.print_config) {
+    std::cout << cfg.dump(2) << "\n";
+    return 0;
+  }
   // --- input ------------------------------------------------------------------------------------------
   if (!fs::exists(a.layout)) throw_input(a.layout + ": cannot open file (no such file)");
   simulate::SimulateInput in;
@@ -274,7 +280,7 @@ Action register_simulate(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("simulate", "inflate a layout and write its equilibrium shape");
   sub->add_option("LAYOUT", args->layout,
                   "curve drawing (.obj polylines), layout (.json) or sheet mesh (.obj with groups wall/tube)")
-      ->required();
+      ->required(false);
   sub->add_option("--config", args->config, "config JSON (see README: simulate config)");
   sub->add_option("--out", args->out, "output directory (default: <LAYOUT stem>_simulate)");
   sub->add_option("--fused-points", args->fused_points, "curve drawing: file with one 'x y' point inside each fused region");
@@ -282,7 +288,12 @@ Action register_simulate(CLI::App& app) {
   sub->add_option("--initial", args->initial, "sheet mesh input: OBJ with the start position of every sheet vertex");
   sub->add_option("--attraction-targets", args->targets,
                   "sheet mesh input: OBJ with the attraction target of every sheet vertex (wall vertices are attracted)");
-  return [args]() { return run(*args); };
+  sub->add_flag("--print-config", args->print_config, "print the fully resolved config (defaults + --config) and exit");
+  return [args]() {
+    if (args->layout.empty() && !args->print_config)
+      throw Error(ErrorKind::Usage, "simulate: LAYOUT is required (see inflatable simulate --help)");
+    return run(*args);
+  };
 }
 
 }  // namespace inflatable::cli

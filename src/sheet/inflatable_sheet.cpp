@@ -46,6 +46,7 @@ void InflatableSheet::set_physics(const SheetPhysics& p) {
   membrane_.stiffness = p.stiffness();
   membrane_.relax_eps = p.relax_eps;
   membrane_.tension_field = p.tension_field;
+  membrane_.relax_ramp = p.hessian_ramp;
 }
 
 void InflatableSheet::build_topology() {

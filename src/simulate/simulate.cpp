@@ -22,10 +22,12 @@ const Json& default_config() {
       "thickness_mm": 0.075,
       "pressure_mpa": 0.025,
       "tension_field": true,
-      "relaxed_stiffness_eps": 1e-6
+      "relaxed_stiffness_eps": 1e-6,
+      "hessian_ramp": 0.0
     },
     "mesh": {
       "max_triangle_area_mm2": 0.0,
+      "auto_edges_per_channel": 8,
       "min_angle_deg": 20.0,
       "wall_interior_vertices": false,
       "spurious_edge_min_rel_length": 0.3
@@ -45,7 +47,9 @@ const std::vector<ConfigRule>& config_rules() {
       {"/physics/pressure_mpa", T::Number, 0, 100, true, {}, "inflation pressure p (MPa; 0.025 MPa = 0.25 bar)"},
       {"/physics/tension_field", T::Boolean, 0, 0, false, {}, "tension-field relaxation (film wrinkles instead of resisting compression)"},
       {"/physics/relaxed_stiffness_eps", T::Number, 0, 1, false, {}, "Hessian-only stiffness of slack/wrinkled directions, relative to k"},
+      {"/physics/hessian_ramp", T::Number, 0, 0.5, false, {}, "Hessian-only ramp to the taut stiffness for nearly taut slack/wrinkled elements (0 = off); speeds Newton up, does not change the equilibrium"},
       {"/mesh/max_triangle_area_mm2", T::Number, 0, 1e12, false, {}, "largest tube triangle (mm^2); 0 = sheet bounding-box area / 5000"},
+      {"/mesh/auto_edges_per_channel", T::Integer, 1, 1000, false, {}, "automatic triangle size: about this many edges across a typical channel (estimated as 2 x sheet area / curve length)"},
       {"/mesh/min_angle_deg", T::Number, 0, 33, false, {}, "minimum triangle angle in the tubes (degrees)"},
       {"/mesh/wall_interior_vertices", T::Boolean, 0, 0, false, {}, "allow vertices inside walls (default: walls are meshed from their outline only)"},
       {"/mesh/spurious_edge_min_rel_length", T::Number, 0, 10, false, {}, "tube edges joining two wall vertices longer than this x mean edge length are split"},
@@ -112,6 +116,36 @@ std::vector<Index> boundary_fixed_vars(const sheet::InflatableSheet& sheet, cons
   return fixed;
 }
 
+double auto_triangle_area(const sheet::Layout& layout, int edges_per_channel) {
+  // Typical channel width from the layout: parallel channels of width w bounded by curves on both sides
+  // have (sheet area) / (curve length) = w / 2 when walls are thin.
+  auto polygon_area = [](const std::vector<Vec2>& p) {
+    double a = 0;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+      const Vec2& u = p[i];
+      const Vec2& v = p[(i + 1) % p.size()];
+      a += u.x() * v.y() - u.y() * v.x();
+    }
+    return 0.5 * std::abs(a);
+  };
+  auto length = [](const sheet::Polyline& l) {
+    double s = 0;
+    const std::size_t n = l.points.size();
+    for (std::size_t i = 0; i + 1 < n + (l.closed ? 1 : 0); ++i) s += (l.points[(i + 1) % n] - l.points[i]).norm();
+    return s;
+  };
+  double area = 0, curves = 0;
+  for (std::size_t i = 0; i < layout.boundary.size(); ++i) {
+    area += (i == 0 ? 1 : -1) * polygon_area(layout.boundary[i].points);
+    curves += length(layout.boundary[i]);
+  }
+  for (const auto& w : layout.walls) curves += length(w);
+  if (!(area > 0) || !(curves > 0)) return 0.0;  // let the mesher pick its own default
+  const double w = 2.0 * area / curves;
+  const double h = w / edges_per_channel;
+  return std::sqrt(3.0) / 4.0 * h * h;
+}
+
 namespace {
 // Rigid frame that puts pin c at the origin, pin p on +x and pin q in the xy-plane.
 struct RigidFrame {
@@ -151,6 +185,8 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   } else {
     sheet::MeshingOptions mo;
     mo.max_area_mm2 = cfg["mesh"]["max_triangle_area_mm2"].get<double>();
+    if (mo.max_area_mm2 == 0)
+      mo.max_area_mm2 = auto_triangle_area(input.layout, cfg["mesh"]["auto_edges_per_channel"].get<int>());
     mo.min_angle_deg = cfg["mesh"]["min_angle_deg"].get<double>();
     mo.wall_interior_vertices = cfg["mesh"]["wall_interior_vertices"].get<bool>();
     mo.spurious_edge_min_rel_length = cfg["mesh"]["spurious_edge_min_rel_length"].get<double>();
@@ -165,6 +201,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   ph.pressure = cfg["physics"]["pressure_mpa"].get<double>();
   ph.tension_field = cfg["physics"]["tension_field"].get<bool>();
   ph.relax_eps = cfg["physics"]["relaxed_stiffness_eps"].get<double>();
+  ph.hessian_ramp = cfg["physics"]["hessian_ramp"].get<double>();
   res.physics = ph;
   sheet::InflatableSheet sheet(res.mesh, ph);
   res.sim_dof = sheet.num_vars();

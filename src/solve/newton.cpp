@@ -141,7 +141,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       rep.status = NewtonStatus::ShiftDiverged;
       break;
     }
-    rep.hessian_pd = (tau == 0);
+    rep.hessian_pd = (tau <= options_.pd_tolerance);
     if (gnorm <= options_.grad_tol && tau == 0 && mu > 0) {
       // Converged under damping: the unshifted Hessian must be positive definite too.
       Stopwatch tf0;

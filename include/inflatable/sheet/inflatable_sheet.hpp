@@ -29,6 +29,7 @@ struct SheetPhysics {
   double pressure = 0.025;        // MPa
   double relax_eps = 1e-6;        // Hessian-only stiffness of slack / wrinkled directions (relative to k)
   bool tension_field = true;
+  double hessian_ramp = 0.0;      // Hessian-only ramp to the taut stiffness near state switches (membrane.hpp)
   double stiffness() const { return youngs_modulus * thickness / 6.0; }  // N/mm
 };
 

@@ -45,6 +45,10 @@ using SimulateProgress = std::function<void(const solve::NewtonIteration&)>;
 // Throws Error(Input/Config) for bad input; solver trouble is reported in result.report.status.
 SimulateResult run_simulate(const SimulateInput& input, const Json& config, const SimulateProgress& progress = {});
 
+// Automatic largest triangle area (mm^2) for a layout: about `edges_per_channel` edges across a typical
+// channel, whose width is estimated as 2 x (sheet area) / (total curve length). 0 if it cannot be estimated.
+double auto_triangle_area(const sheet::Layout& layout, int edges_per_channel);
+
 // Fixed variables for a boundary mode ("free" = 6 rigid-motion pins, "fixed_boundary", "fixed_outer",
 // "fixed_loops" with loop indices). For "free" the pinned vertices are returned in `pins`, and the start
 // state must be rigidly placed (see place_for_pins).

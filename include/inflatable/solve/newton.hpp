@@ -45,6 +45,10 @@ struct NewtonOptions {
   double grad_tol = 1e-8;         // on the Euclidean norm of the free gradient
   double beta = 1e-4;             // initial (and adaptive) relative identity shift
   double beta_min = 1e-10;
+  // Convergence needs a positive-definite Hessian: a factorization that succeeds unshifted or with a
+  // relative shift tau <= pd_tolerance (default 1e-9 of the largest diagonal entry: semi-definite to nine
+  // digits, i.e. only near-zero modes such as wrinkled film or slack walls are shifted).
+  double pd_tolerance = 1e-9;
   double tau_max = 1e80;
   double armijo_c1 = 1e-2;
   int max_backtracks = 25;

@@ -1,0 +1,126 @@
+// Bad inputs through the real program: each gives a one-line error naming the file and the rule, a
+// documented exit code (README "Exit codes": 3 input, 4 config) and no output files.
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+
+namespace {
+struct Run {
+  int code;
+  std::string err;
+};
+
+fs::path scratch() {
+  static fs::path dir = [] {
+    fs::path d = fs::temp_directory_path() / ("inflatable_cli_" + std::to_string(::getpid()));
+    fs::create_directories(d);
+    return d;
+  }();
+  return dir;
+}
+
+void write(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
+
+Run run(const std::string& args) {
+  const fs::path errf = scratch() / "stderr.txt";
+  const std::string cmd = std::string(INFLATABLE_EXE) + " " + args + " > /dev/null 2> " + errf.string();
+  const int st = std::system(cmd.c_str());
+  std::ifstream in(errf);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
+}
+
+int lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+// A valid little layout: a 20 x 20 mm square with one straight wall strip; tweak pieces per test.
+std::string square_curves(const std::string& extra = "") {
+  return "v 0 0 0\nv 20 0 0\nv 20 20 0\nv 0 20 0\n"
+         "v 0 9 0\nv 20 9 0\nv 0 11 0\nv 20 11 0\n"
+         "l 1 2\nl 2 6\nl 6 8\nl 8 3\nl 3 4\nl 4 7\nl 7 5\nl 5 1\nl 5 6\nl 7 8\n" +
+         extra;
+}
+
+void expect_failure(const std::string& args, int code, const std::string& needle, const fs::path& out) {
+  fs::remove_all(out);
+  const Run r = run("simulate " + args + " --out " + out.string());
+  INFO("args: " << args << "\nstderr: " << r.err);
+  CHECK(r.code == code);
+  CHECK(lines(r.err) == 1);
+  CHECK(r.err.find(needle) != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+}
+}  // namespace
+
+TEST_CASE("simulate rejects bad inputs with one line, an exit code and no output", "[robustness][cli]") {
+  const fs::path d = scratch();
+  const fs::path out = d / "out";
+  const std::string fused = (d / "fused.txt").string();
+  write(fused, "10 10\n");
+
+  SECTION("missing file") { expect_failure((d / "nope.obj").string(), 3, "nope.obj", out); }
+  SECTION("unknown format") {
+    write(d / "layout.stl", "solid x\n");
+    expect_failure((d / "layout.stl").string(), 3, "unknown layout format", out);
+  }
+  SECTION("OBJ: index out of range") {
+    write(d / "bad_index.obj", square_curves("l 8 42\n"));
+    expect_failure((d / "bad_index.obj").string() + " --fused-points " + fused, 3, "bad_index.obj: line", out);
+  }
+  SECTION("OBJ: NaN coordinate") {
+    write(d / "nan.obj", "v nan 0 0\n" + square_curves());
+    expect_failure((d / "nan.obj").string(), 3, "nan.obj: line 1", out);
+  }
+  SECTION("OBJ: too few coordinates") {
+    write(d / "short.obj", "v 1 2\n" + square_curves());
+    expect_failure((d / "short.obj").string(), 3, "short.obj: line 1", out);
+  }
+  SECTION("crossing curves") {
+    write(d / "cross.obj", square_curves("v 5 2 0\nv 6 18 0\nl 9 10\n"));
+    expect_failure((d / "cross.obj").string() + " --fused-points " + fused, 3, "cross", out);
+  }
+  SECTION("seed outside the sheet") {
+    write(d / "ok.obj", square_curves());
+    write(d / "outside.txt", "50 50\n");
+    expect_failure((d / "ok.obj").string() + " --fused-points " + (d / "outside.txt").string(), 3, "outside", out);
+  }
+  SECTION("unknown config key") {
+    write(d / "ok.obj", square_curves());
+    write(d / "unknown.json", R"({"physics": {"presure_mpa": 0.1}})");
+    expect_failure((d / "ok.obj").string() + " --fused-points " + fused + " --config " + (d / "unknown.json").string(),
+                   4, "/physics/presure_mpa: unknown key", out);
+  }
+  SECTION("negative pressure and thickness are both reported") {
+    write(d / "ok.obj", square_curves());
+    write(d / "neg.json", R"({"physics": {"pressure_mpa": -1, "thickness_mm": -0.1}})");
+    fs::remove_all(out);
+    const Run r = run("simulate " + (d / "ok.obj").string() + " --fused-points " + fused + " --config " + (d / "neg.json").string() +
+                      " --out " + out.string());
+    INFO(r.err);
+    CHECK(r.code == 4);
+    CHECK(lines(r.err) == 1);
+    CHECK(r.err.find("/physics/pressure_mpa") != std::string::npos);
+    CHECK(r.err.find("/physics/thickness_mm") != std::string::npos);
+    CHECK_FALSE(fs::exists(out));
+  }
+}
+
+TEST_CASE("program basics: --version, --help, usage errors", "[robustness][cli]") {
+  Run v = run("--version");
+  CHECK(v.code == 0);
+  Run u = run("simulate");
+  CHECK(u.code == 2);
+  Run w = run("simulate x.obj --no-such-option");
+  CHECK(w.code == 2);
+}
