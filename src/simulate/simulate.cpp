@@ -27,7 +27,7 @@ const Json& default_config() {
     },
     "mesh": {
       "max_triangle_area_mm2": 0.0,
-      "auto_edges_per_channel": 8,
+      "auto_edges_per_channel": 6,
       "min_angle_deg": 20.0,
       "wall_interior_vertices": false,
       "spurious_edge_min_rel_length": 0.3
