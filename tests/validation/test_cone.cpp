@@ -1,0 +1,98 @@
+// Closed form (metric): a disk whose radial wedge walls take a constant fraction f of the angle keeps its
+// radial lengths and contracts circumferentially by c = (2w/pi + d)/(w + d) = (2/pi)(1 - f) + f, so it
+// inflates to a cone with sin(half apex angle) = c (a point at geodesic distance s from the apex lies at
+// distance s c from the axis).
+//
+// Measured: rings of wall-centre points at rest radii 24..48 mm (away from the fused hub, r <= 8, which
+// does not contract, and from the free rim); the cone axis through the ring centroids; sin(beta) = slope
+// of the ring radius over the rest radius (walls do not stretch along their length). Tolerance 5 %: the
+// contraction formula is for long parallel channels, and here the channel width varies linearly along
+// each wedge (about 1 channel width per 8 mm), which the metric prediction ignores; the tubes' own
+// curvature (the ring points sit on wall centres, the channels bulge between them) adds about 1 %.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "inflatable/sheet/layout_io.hpp"
+#include "inflatable/simulate/simulate.hpp"
+#include "../support/sample_paths.hpp"
+
+using namespace inflatable;
+
+namespace {
+Vec3 interpolate(const sheet::SheetMesh& m, const MatX3& P, const Vec2& p) {
+  Index best = -1;
+  double best_min = -1e300;
+  Vec3 bary = Vec3::Zero();
+  best = 0;
+  for (Index f = 0; f < m.num_faces(); ++f) {
+    const Vec2 a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+    const double den = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
+    const double l1 = ((p - a).x() * (c - a).y() - (p - a).y() * (c - a).x()) / den;
+    const double l2 = ((b - a).x() * (p - a).y() - (b - a).y() * (p - a).x()) / den;
+    const double l0 = 1 - l1 - l2;
+    const double mn = std::min({l0, l1, l2});
+    if (mn > best_min) {
+      best_min = mn;
+      best = f;
+      bary = Vec3(l0, l1, l2);
+    }
+  }
+  return bary[0] * P.row(m.F(best, 0)).transpose() + bary[1] * P.row(m.F(best, 1)).transpose() +
+         bary[2] * P.row(m.F(best, 2)).transpose();
+}
+}  // namespace
+
+TEST_CASE("a disk with radial channels inflates to the predicted cone", "[validation][cone]") {
+  simulate::SimulateInput in;
+  in.layout = sheet::read_layout_json(testing::sample("radial_disk/layout.json"));
+  Json cfg = resolve_config(simulate::default_config(), Json::parse(R"({"newton": {"max_iterations": 4000}})"),
+                            simulate::config_rules(), "test");
+  simulate::SimulateResult r = simulate::run_simulate(in, cfg);
+  INFO("status " << solve::to_string(r.report.status) << " after " << r.report.iterations << " iterations");
+  REQUIRE(r.report.status == solve::NewtonStatus::Converged);
+  sheet::InflatableSheet s(r.mesh, r.physics);
+  const MatX3 P = s.positions(r.x, 0);
+  const int walls = 24;
+  const std::vector<double> radii = {24, 32, 40, 48};
+  std::vector<std::vector<Vec3>> rings;
+  std::vector<Vec3> centroids;
+  for (double rr : radii) {
+    std::vector<Vec3> ring;
+    Vec3 c = Vec3::Zero();
+    for (int k = 0; k < walls; ++k) {
+      const double t = 2 * M_PI * k / walls;
+      ring.push_back(interpolate(r.mesh, P, Vec2(rr * std::cos(t), rr * std::sin(t))));
+      c += ring.back() / walls;
+    }
+    rings.push_back(ring);
+    centroids.push_back(c);
+  }
+  const Vec3 axis = (centroids.back() - centroids.front()).normalized();
+  std::vector<double> rho;
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    double sum = 0;
+    for (const Vec3& q : rings[i]) {
+      const Vec3 d = q - centroids[i];
+      sum += (d - d.dot(axis) * axis).norm();
+    }
+    rho.push_back(sum / walls);
+  }
+  // least-squares slope of rho over the rest radius
+  double mx = 0, my = 0;
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    mx += radii[i] / radii.size();
+    my += rho[i] / radii.size();
+  }
+  double sxy = 0, sxx = 0;
+  for (std::size_t i = 0; i < radii.size(); ++i) {
+    sxy += (radii[i] - mx) * (rho[i] - my);
+    sxx += (radii[i] - mx) * (radii[i] - mx);
+  }
+  const double sin_beta = sxy / sxx;
+  const double f = 0.2;  // wall fraction of the sample (scripts/make-samples)
+  const double predicted = 2 / M_PI * (1 - f) + f;
+  INFO("sin(half apex) measured " << sin_beta << " predicted " << predicted << "; apex angle measured "
+                                   << 2 * std::asin(std::min(1.0, sin_beta)) * 180 / M_PI << " deg, predicted "
+                                   << 2 * std::asin(predicted) * 180 / M_PI << " deg");
+  CHECK(std::abs(sin_beta - predicted) / predicted < 0.05);
+}
