@@ -39,7 +39,13 @@ inline void biaxial_density(const Mat2& C, double k, bool with_hessian, Membrane
   }
   const double inv_det = 1.0 / det;
   const double inv_det2 = inv_det * inv_det;
-  out.psi = k * (a + c + inv_det - 3.0);
+  // tr C + 1/det C - 3 without cancellation: with D = C - I (a - 1 and c - 1 are exact for a, c in
+  // [0.5, 2]), tr C + 1/det C - 3 = (tr(D)^2 + tr(D) det(D) - det(D)) / det(C). The naive sum loses
+  // ~1e-16 absolute per element, i.e. ~1e-10 relative at the 1e-3 strains of an inflated film, which
+  // makes the total energy too noisy for the line search near convergence.
+  const double da = a - 1.0, dc = c - 1.0;
+  const double trD = da + dc, detD = da * dc - b * b;
+  out.psi = k * (trD * trD + trD * detD - detD) * inv_det;
   // dpsi/dC = k (I - adj(C) / det^2), adj(C) = [[c, -b], [-b, a]]
   out.dpsi_dC(0, 0) = k * (1.0 - c * inv_det2);
   out.dpsi_dC(1, 1) = k * (1.0 - a * inv_det2);
@@ -95,7 +101,10 @@ inline void density_impl(const Mat2& C, const MembraneParams& p, bool with_hessi
   const double s1 = 1.0 / std::sqrt(l1);  // l1^{-1/2}
   const double s3 = s1 * s1 * s1;         // l1^{-3/2}
   const double g = 1.0 - s3;
-  out.psi = k * (l1 + 2.0 * s1 - 3.0);
+  // l1 + 2 l1^{-1/2} - 3 = (s - 1)^2 (s + 2) / s with s = sqrt(l1): no cancellation near l1 = 1.
+  const double sq = std::sqrt(l1);
+  const double sm1 = (l1 - 1.0) / (sq + 1.0);
+  out.psi = k * sm1 * sm1 * (sq + 2.0) / sq;
   out.dpsi_dC.noalias() = (k * g) * (e.q1 * e.q1.transpose());
   if (with_hessian) {
     // L = k [ g/(l1-l2) m12 m12^T + 1.5 l1^{-5/2} m11 m11^T + eps m22 m22^T ]

@@ -15,32 +15,10 @@
 #include "inflatable/sheet/layout_io.hpp"
 #include "inflatable/simulate/simulate.hpp"
 #include "../support/sample_paths.hpp"
+#include "../support/sampling.hpp"
 
 using namespace inflatable;
 
-namespace {
-Vec3 interpolate(const sheet::SheetMesh& m, const MatX3& P, const Vec2& p) {
-  Index best = -1;
-  double best_min = -1e300;
-  Vec3 bary = Vec3::Zero();
-  best = 0;
-  for (Index f = 0; f < m.num_faces(); ++f) {
-    const Vec2 a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
-    const double den = (b - a).x() * (c - a).y() - (b - a).y() * (c - a).x();
-    const double l1 = ((p - a).x() * (c - a).y() - (p - a).y() * (c - a).x()) / den;
-    const double l2 = ((b - a).x() * (p - a).y() - (b - a).y() * (p - a).x()) / den;
-    const double l0 = 1 - l1 - l2;
-    const double mn = std::min({l0, l1, l2});
-    if (mn > best_min) {
-      best_min = mn;
-      best = f;
-      bary = Vec3(l0, l1, l2);
-    }
-  }
-  return bary[0] * P.row(m.F(best, 0)).transpose() + bary[1] * P.row(m.F(best, 1)).transpose() +
-         bary[2] * P.row(m.F(best, 2)).transpose();
-}
-}  // namespace
 
 TEST_CASE("a disk with radial channels inflates to the predicted cone", "[validation][cone]") {
   simulate::SimulateInput in;
@@ -61,7 +39,7 @@ TEST_CASE("a disk with radial channels inflates to the predicted cone", "[valida
     Vec3 c = Vec3::Zero();
     for (int k = 0; k < walls; ++k) {
       const double t = 2 * M_PI * k / walls;
-      ring.push_back(interpolate(r.mesh, P, Vec2(rr * std::cos(t), rr * std::sin(t))));
+      ring.push_back(testing::deployed_point(r.mesh, P, Vec2(rr * std::cos(t), rr * std::sin(t))));
       c += ring.back() / walls;
     }
     rings.push_back(ring);
