@@ -2,14 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <map>
 #include <numeric>
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/parallel.hpp"
 #include "inflatable/sheet/attraction.hpp"
-#include "inflatable/sheet/bending.hpp"
 #include "inflatable/sheet/pressure.hpp"
 
 namespace inflatable::sheet {
@@ -44,15 +42,10 @@ InflatableSheet::InflatableSheet(SheetMesh mesh, SheetPhysics physics) : mesh_(s
 }
 
 void InflatableSheet::set_physics(const SheetPhysics& p) {
-  if (p.bending && !hinges_built_ && num_nodes_ > 0)
-    throw_internal("InflatableSheet: bending must be enabled at construction (the hinges widen the Hessian pattern)");
-  if (p.bending && !(p.bending_poisson > -1 && p.bending_poisson < 1))
-    throw_internal("InflatableSheet: bending Poisson ratio must lie in (-1, 1)");
   physics_ = p;
   membrane_.stiffness = p.stiffness();
   membrane_.relax_eps = p.relax_eps;
   membrane_.tension_field = p.tension_field;
-  membrane_.relax_ramp = p.hessian_ramp;
 }
 
 void InflatableSheet::build_topology() {
@@ -94,11 +87,7 @@ void InflatableSheet::build_topology() {
   }
   colours_.assign(static_cast<std::size_t>(ncol), {});
   for (Index e = 0; e < 2 * m; ++e) colours_[colour[e]].push_back(e);
-  build_hinges();
-  if (hinge_faces_.empty())
-    scatter_.build(num_nodes_, {{&elem_nodes_, 3}});
-  else
-    scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, 4}});
+  scatter_.build(num_nodes_, {{&elem_nodes_, 3}});
 
   // Boundary loops from boundary edges (edges with one incident face), following face orientation.
   std::map<std::pair<int, int>, int> edge_count;
@@ -139,64 +128,6 @@ void InflatableSheet::build_topology() {
                    [&](const auto& a, const auto& b) { return loop_length(a) > loop_length(b); });
 }
 
-void InflatableSheet::build_hinges() {
-  hinge_nodes_.clear();
-  hinge_verts_.clear();
-  hinge_faces_.clear();
-  hinge_wall_.clear();
-  hinge_colours_.clear();
-  hinges_built_ = physics_.bending;
-  if (!physics_.bending) return;
-  const Index m = mesh_.num_faces();
-  // Directed edge a -> b (counter-clockwise in its face) -> (face, opposite corner).
-  std::map<std::pair<int, int>, std::pair<int, int>> directed;
-  for (Index f = 0; f < m; ++f)
-    for (int k = 0; k < 3; ++k)
-      directed[{mesh_.F(f, k), mesh_.F(f, (k + 1) % 3)}] = {static_cast<int>(f), mesh_.F(f, (k + 2) % 3)};
-  for (const auto& [ab, fc] : directed) {
-    const int a = ab.first, b = ab.second;
-    if (a > b) continue;  // each interior edge once, from its a < b side
-    auto it = directed.find({b, a});
-    if (it == directed.end()) continue;  // boundary edge
-    const std::array<int, 4> v = {a, b, fc.second, it->second.second};
-    const std::array<int, 2> fp = {fc.first, it->second.first};
-    const bool wall = wall_face_[fp[0]] && wall_face_[fp[1]];
-    for (int s = 0; s < (wall ? 1 : 2); ++s) {
-      hinge_verts_.push_back(v);
-      hinge_faces_.push_back(fp);
-      hinge_wall_.push_back(wall ? 1 : 0);
-      for (int k = 0; k < 4; ++k) hinge_nodes_.push_back(node(s, v[k]));
-    }
-  }
-  // Greedy colouring of the hinges (they overlap more than triangles: up to 256 colours).
-  const Index nh = static_cast<Index>(hinge_faces_.size());
-  constexpr int kMaxColours = 256;
-  std::vector<std::array<std::uint64_t, kMaxColours / 64>> used(static_cast<std::size_t>(num_nodes_));
-  for (auto& u : used) u.fill(0);
-  std::vector<int> colour(static_cast<std::size_t>(nh), 0);
-  int ncol = 0;
-  for (Index h = 0; h < nh; ++h) {
-    const int* nd = &hinge_nodes_[4 * h];
-    int c = 0;
-    for (; c < kMaxColours; ++c) {
-      const int w = c / 64;
-      const std::uint64_t bit = std::uint64_t(1) << (c % 64);
-      if (!((used[nd[0]][w] | used[nd[1]][w] | used[nd[2]][w] | used[nd[3]][w]) & bit)) break;
-    }
-    if (c == kMaxColours) throw_internal("hinge colouring needs more than 256 colours (vertex of huge valence)");
-    colour[h] = c;
-    for (int k = 0; k < 4; ++k) used[nd[k]][c / 64] |= std::uint64_t(1) << (c % 64);
-    ncol = std::max(ncol, c + 1);
-  }
-  hinge_colours_.assign(static_cast<std::size_t>(ncol), {});
-  for (Index h = 0; h < nh; ++h) hinge_colours_[colour[h]].push_back(h);
-}
-
-double InflatableSheet::hinge_coefficient(Index h) const {
-  const double D = plate_bending_stiffness(physics_.youngs_modulus, physics_.thickness, physics_.bending_poisson);
-  return hinge_stiffness(D) * (hinge_wall_[h] ? physics_.wall_bending_factor : 1.0) * hinge_rest_[h];
-}
-
 void InflatableSheet::build_rest() {
   const Index m = mesh_.num_faces();
   rest_.resize(static_cast<std::size_t>(m));
@@ -209,11 +140,6 @@ void InflatableSheet::build_rest() {
       throw_input("sheet: triangle " + std::to_string(f) + " is degenerate or clockwise (signed area " +
                   std::to_string(a2 / 2) + " mm^2)");
     rest_[f] = make_rest_triangle(p0, p1, p2);
-  }
-  hinge_rest_.resize(hinge_faces_.size());
-  for (std::size_t h = 0; h < hinge_faces_.size(); ++h) {
-    const double e2 = (mesh_.V.row(hinge_verts_[h][1]) - mesh_.V.row(hinge_verts_[h][0])).squaredNorm();
-    hinge_rest_[h] = e2 / (rest_[hinge_faces_[h][0]].area + rest_[hinge_faces_[h][1]].area);
   }
 }
 
@@ -291,14 +217,6 @@ Mat3 InflatableSheet::corners(const VecX& x, Index e) const {
   return X;
 }
 
-namespace {
-Eigen::Matrix<double, 3, 4> hinge_corners(const VecX& x, const int* nd) {
-  Eigen::Matrix<double, 3, 4> X;
-  for (int k = 0; k < 4; ++k) X.col(k) = x.segment<3>(3 * nd[k]);
-  return X;
-}
-}  // namespace
-
 EnergyTerms InflatableSheet::energy(const VecX& x) const {
   const Index m = mesh_.num_faces();
   const int nt = num_threads();
@@ -310,18 +228,12 @@ EnergyTerms InflatableSheet::energy(const VecX& x) const {
     mem[t].add(membrane_element(X, rest_[f], membrane_, nullptr, nullptr));
     if (!wall_face_[f]) pre[t].add(pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, nullptr));
   });
-  std::vector<CompensatedSum> ben(static_cast<std::size_t>(nt));
-  parallel_for(physics_.bending ? num_hinges() : 0, [&](Index h) {
-    ben[this_thread_index()].add(hinge_energy(hinge_corners(x, &hinge_nodes_[4 * h]), hinge_coefficient(h), nullptr, nullptr));
-  });
   EnergyTerms terms;
-  CompensatedSum sm, sp, sa, sb;
+  CompensatedSum sm, sp, sa;
   for (int t = 0; t < nt; ++t) {
     sm.add(mem[t].value());
     sp.add(pre[t].value());
-    sb.add(ben[t].value());
   }
-  terms.bending = sb.value();
   for (std::size_t i = 0; i < att_nodes_.size(); ++i)
     sa.add(attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], nullptr, nullptr));
   terms.membrane = sm.value();
@@ -348,15 +260,6 @@ void InflatableSheet::gradient(const VecX& x, VecX& g) const {
       for (int k = 0; k < 3; ++k) g.segment<3>(3 * nd[k]) += ge.segment<3>(3 * k);
     });
   }
-  for (const auto& col : physics_.bending ? hinge_colours_ : std::vector<std::vector<Index>>{}) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index h = col[i];
-      const int* nd = &hinge_nodes_[4 * h];
-      Vec12 gh;
-      hinge_energy(hinge_corners(x, nd), hinge_coefficient(h), &gh, nullptr);
-      for (int k = 0; k < 4; ++k) g.segment<3>(3 * nd[k]) += gh.segment<3>(3 * k);
-    });
-  }
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {
     Vec3 ga;
     attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], &ga, nullptr);
@@ -381,16 +284,6 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
       }
       He *= scale;
       scatter_.scatter<3>(0, e, He, &elem_nodes_[3 * e], values.data());
-    });
-  }
-  for (const auto& col : physics_.bending ? hinge_colours_ : std::vector<std::vector<Index>>{}) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index h = col[i];
-      const int* nd = &hinge_nodes_[4 * h];
-      Mat12 Hh;
-      hinge_energy(hinge_corners(x, nd), hinge_coefficient(h), nullptr, &Hh);
-      Hh *= scale;
-      scatter_.scatter<4>(1, h, Hh, nd, values.data());
     });
   }
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {

@@ -79,11 +79,7 @@ inline void density_impl(const Mat2& C, const MembraneParams& p, bool with_hessi
   if (s == TensionState::Slack) {
     out.psi = 0.0;
     out.dpsi_dC.setZero();
-    double eps = p.relax_eps;
-    if (p.relax_ramp > 0.0) {
-      const double t = std::clamp((e.lambda[0] - (1.0 - p.relax_ramp)) / p.relax_ramp, 0.0, 1.0);
-      eps += (1.0 - eps) * t;
-    }
+    const double eps = p.relax_eps;
     if (with_hessian && eps != 0.0) {
       // eps k (tr(dC) I + dC):  L = eps k (t t^T + I), t = v(I) = (1, 1, 0)
       const double ek = eps * k;
@@ -115,13 +111,7 @@ inline void density_impl(const Mat2& C, const MembraneParams& p, bool with_hessi
     const double cvec = e.gap < kDegenerateGap ? 0.0 : g / e.gap;
     Mat3 L = (k * cvec) * (m12 * m12.transpose());
     L.noalias() += (1.5 * k * s3 * s1 * s1) * (m11 * m11.transpose());
-    double eps2 = p.relax_eps;
-    if (p.relax_ramp > 0.0) {
-      const double r2 = e.lambda[1] / s1;  // lambda_2 lambda_1^{1/2}, < 1 when wrinkled
-      const double t = std::clamp((r2 - (1.0 - p.relax_ramp)) / p.relax_ramp, 0.0, 1.0);
-      eps2 += (2.0 / s1 - eps2) * t;  // biaxial transverse stiffness at the switch: 2 k lambda_1^{1/2}
-    }
-    if (eps2 != 0.0) L.noalias() += (eps2 * k) * (m22 * m22.transpose());
+    if (p.relax_eps != 0.0) L.noalias() += (p.relax_eps * k) * (m22 * m22.transpose());
     out.d2psi_dC2 = L;
   }
 }
@@ -221,7 +211,7 @@ double membrane_element(const Mat3& X, const RestTriangle& r, const MembranePara
   }
 
   if (hess) {
-    if (slack && p.relax_eps == 0.0 && p.relax_ramp == 0.0) {
+    if (slack && p.relax_eps == 0.0) {
       hess->setZero();
     } else {
       // dF for (corner a, component c) is e_c D(:,a)^T; dC = f_c D_a^T + D_a f_c^T with f_c = row c of F.

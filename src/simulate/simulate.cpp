@@ -22,11 +22,7 @@ const Json& default_config() {
       "thickness_mm": 0.075,
       "pressure_mpa": 0.025,
       "tension_field": true,
-      "relaxed_stiffness_eps": 1e-6,
-      "hessian_ramp": 0.0,
-      "bending": false,
-      "bending_poisson": 0.5,
-      "wall_bending_factor": 8.0
+      "relaxed_stiffness_eps": 1e-9
     },
     "mesh": {
       "max_triangle_area_mm2": 0.0,
@@ -50,10 +46,6 @@ const std::vector<ConfigRule>& config_rules() {
       {"/physics/pressure_mpa", T::Number, 0, 100, true, {}, "inflation pressure p (MPa; 0.025 MPa = 0.25 bar)"},
       {"/physics/tension_field", T::Boolean, 0, 0, false, {}, "tension-field relaxation (film wrinkles instead of resisting compression)"},
       {"/physics/relaxed_stiffness_eps", T::Number, 0, 1, false, {}, "Hessian-only stiffness of slack/wrinkled directions, relative to k"},
-      {"/physics/hessian_ramp", T::Number, 0, 0.5, false, {}, "Hessian-only ramp to the taut stiffness for nearly taut slack/wrinkled elements (0 = off); speeds Newton up, does not change the equilibrium"},
-      {"/physics/bending", T::Boolean, 0, 0, false, {}, "film bending energy: discrete-shells hinges with plate stiffness D = E h^3 / (12 (1 - nu^2))"},
-      {"/physics/bending_poisson", T::Number, -1, 0.5, true, {}, "Poisson ratio nu of the film in the bending stiffness D (0.5 = incompressible)"},
-      {"/physics/wall_bending_factor", T::Number, 0, 1e6, false, {}, "bending stiffness of fused walls (double layer) relative to D (8 = bonded, 2 = sliding layers)"},
       {"/mesh/max_triangle_area_mm2", T::Number, 0, 1e12, false, {}, "largest tube triangle (mm^2); 0 = sheet bounding-box area / 5000"},
       {"/mesh/auto_edges_per_channel", T::Integer, 1, 1000, false, {}, "automatic triangle size: about this many edges across a typical channel (estimated as 2 x sheet area / curve length)"},
       {"/mesh/min_angle_deg", T::Number, 0, 33, false, {}, "minimum triangle angle in the tubes (degrees)"},
@@ -207,10 +199,6 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   ph.pressure = cfg["physics"]["pressure_mpa"].get<double>();
   ph.tension_field = cfg["physics"]["tension_field"].get<bool>();
   ph.relax_eps = cfg["physics"]["relaxed_stiffness_eps"].get<double>();
-  ph.hessian_ramp = cfg["physics"]["hessian_ramp"].get<double>();
-  ph.bending = cfg["physics"]["bending"].get<bool>();
-  ph.bending_poisson = cfg["physics"]["bending_poisson"].get<double>();
-  ph.wall_bending_factor = cfg["physics"]["wall_bending_factor"].get<double>();
   res.physics = ph;
   sheet::InflatableSheet sheet(res.mesh, ph);
   res.sim_dof = sheet.num_vars();

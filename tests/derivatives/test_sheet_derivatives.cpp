@@ -39,7 +39,6 @@ TEST_CASE("two-sheet energy: gradient and Hessian match finite differences", "[d
   sheet::SheetMesh m = testing::straight_channels(2, 2.0, 0.6, 3.0, 0.75, 2);
   sheet::SheetPhysics ph;
   ph.relax_eps = 0;
-  ph.hessian_ramp = 0;
   ph.pressure = 0.3;
   sheet::InflatableSheet s(m, ph);
   REQUIRE(s.num_wall_faces() > 0);
@@ -112,7 +111,6 @@ TEST_CASE("inflation problem: scaled gradient and Hessian are consistent", "[der
   sheet::SheetMesh m = testing::straight_channels(2, 2.0, 0.6, 3.0, 0.75, 2);
   sheet::SheetPhysics ph;
   ph.relax_eps = 0;
-  ph.hessian_ramp = 0;
   ph.pressure = 0.2;
   sheet::InflatableSheet s(m, ph);
   simulate::InflationProblem prob(s, {});

@@ -8,7 +8,7 @@
 
 using namespace inflatable;
 
-TEST_CASE("doubling the pressure of a taut sheet hardly moves it", "[validation][pressure]") {
+TEST_CASE("doubling the pressure of a taut sheet hardly moves it", "[.physics][validation][pressure]") {
   simulate::SimulateInput in;
   in.layout = sheet::read_layout_json(testing::sample("straight_channels/layout.json"));
   Json base = Json::parse(R"({"newton": {"max_iterations": 4000}})");

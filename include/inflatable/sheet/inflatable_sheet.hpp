@@ -12,11 +12,6 @@
 //   membrane  sum_e A_e psi(F_e)                      (tension-field neo-Hookean, k = E h / 6)
 //   pressure  -p V,  V = 1/6 sum_{tube faces} det(X_top) - det(X_bottom)
 //   attraction 1/2 sum_{v with target} w_v ||x_v - t_v||^2
-//   bending   (optional, SheetPhysics::bending) discrete-shells hinges (bending.hpp) on every interior edge
-//             of the rest mesh: c theta^2, c = 3 D / 2 |e|^2 / A_e, D = E h^3 / (12 (1 - nu^2)); one hinge
-//             per sheet copy, except edges whose two faces are walls: one hinge on the shared nodes with
-//             stiffness wall_bending_factor x D (a fused double layer: 8 D if bonded, 2 D if sliding).
-//             The hinges are built only when bending is on at construction (they widen the pattern).
 // Rest data is recomputed by set_rest_positions() (the design optimization moves rest vertices).
 #pragma once
 #include <array>
@@ -32,18 +27,14 @@ struct SheetPhysics {
   double youngs_modulus = 300.0;  // MPa
   double thickness = 0.075;       // mm
   double pressure = 0.025;        // MPa
-  double relax_eps = 1e-6;        // Hessian-only stiffness of slack / wrinkled directions (relative to k)
+  double relax_eps = 1e-9;        // Hessian-only stiffness of slack / wrinkled directions (relative to k)
   bool tension_field = true;
-  double hessian_ramp = 0.0;      // Hessian-only ramp to the taut stiffness near state switches (membrane.hpp)
-  bool bending = false;           // film bending energy (hinges, bending.hpp)
-  double bending_poisson = 0.5;   // Poisson ratio nu in D = E h^3 / (12 (1 - nu^2))
-  double wall_bending_factor = 8.0;  // wall (double layer) bending stiffness / D
   double stiffness() const { return youngs_modulus * thickness / 6.0; }  // N/mm
 };
 
 struct EnergyTerms {
-  double membrane = 0, pressure = 0, attraction = 0, bending = 0;
-  double total() const { return membrane + pressure + attraction + bending; }
+  double membrane = 0, pressure = 0, attraction = 0;
+  double total() const { return membrane + pressure + attraction; }
 };
 
 class InflatableSheet {
@@ -61,7 +52,6 @@ class InflatableSheet {
   int node(int s, Index v) const { return s == 0 ? top_[v] : bottom_[v]; }
   bool is_wall_face(Index f) const { return wall_face_[f] != 0; }
   Index num_wall_faces() const;
-  Index num_hinges() const { return static_cast<Index>(hinge_faces_.size()); }
   double rest_area() const;       // total area of the flat sheet, mm^2
   double wall_rest_area() const;  // area of the wall (fused) faces, mm^2
 
@@ -100,8 +90,6 @@ class InflatableSheet {
   void build_topology();
   void build_rest();
   Mat3 corners(const VecX& x, Index e) const;
-  void build_hinges();
-  double hinge_coefficient(Index h) const;
 
   SheetMesh mesh_;
   SheetPhysics physics_;
@@ -112,15 +100,6 @@ class InflatableSheet {
   std::vector<int> elem_nodes_;          // 2m x 3
   std::vector<RestTriangle> rest_;       // m (shared by both copies)
   std::vector<std::vector<Index>> colours_;  // element indices per colour (no shared node inside a colour)
-  // Bending hinges (empty unless bending was on at construction): 4 nodes each (bending.hpp order), the
-  // two rest faces, the stiffness factor (1 or wall_bending_factor) and |e|^2 / A_e of the rest mesh.
-  bool hinges_built_ = false;
-  std::vector<int> hinge_nodes_;
-  std::vector<std::array<int, 4>> hinge_verts_;  // x0, x1 (edge), x2, x3 (opposite corners)
-  std::vector<std::array<int, 2>> hinge_faces_;
-  std::vector<char> hinge_wall_;
-  std::vector<double> hinge_rest_;
-  std::vector<std::vector<Index>> hinge_colours_;
   std::vector<int> att_nodes_;           // attraction: node per attracted vertex
   std::vector<Vec3> att_targets_;
   std::vector<double> att_weights_;

@@ -49,14 +49,6 @@ struct MembraneParams {
   double stiffness = 3.75;  // k = E h / 6, N/mm (E = 300 MPa, h = 0.075 mm)
   double relax_eps = 1e-6;  // Hessian-only relaxation stiffness factor (dimensionless)
   bool tension_field = true;
-  // Hessian-only ramp (0 = off) towards the taut stiffness for elements that are close to becoming taut:
-  // a slack element with lambda_1 in [1 - ramp, 1) gets the relaxation factor raised linearly from eps to
-  // 1 (at lambda_1 = 1 the slack Hessian then equals the rest Hessian of the biaxial state), and a
-  // wrinkled element with lambda_2 lambda_1^{1/2} in [1 - ramp, 1) gets its q2 stiffness raised from
-  // eps k to the biaxial transverse stiffness 2 k lambda_1^{1/2}. Energy and gradient are untouched, so
-  // the equilibrium is the same; the Hessian no longer jumps at the state switches, which keeps Newton's
-  // quadratic model honest for the many nearly-taut elements of an inflated sheet.
-  double relax_ramp = 0.0;
 };
 
 enum class TensionState : int { Slack = 0, Uniaxial = 1, Biaxial = 2 };
