@@ -34,7 +34,7 @@ const Json& default_config() {
     "boundary": { "mode": "free", "loops": [] },
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
-    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25 }
+    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis" }
   })");
   return d;
 }
@@ -61,6 +61,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/max_iterations", T::Integer, 1, 1e9, false, {}, "Newton iteration limit"},
       {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the nondimensional gradient norm"},
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
+      {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/max_backtracks", T::Integer, 1, 200, false, {}, "line-search halvings before the gradient-descent fallback"},
   };
   return r;
@@ -279,6 +280,13 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   no.grad_tol = cfg["newton"]["grad_tol"].get<double>();
   no.beta = cfg["newton"]["beta"].get<double>();
   no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
+  {
+    const std::string o = cfg["newton"]["ordering"].get<std::string>();
+    no.ordering = o == "amd"      ? solve::CholmodSolver::Ordering::Amd
+                  : o == "nesdis" ? solve::CholmodSolver::Ordering::Nesdis
+                  : o == "auto"   ? solve::CholmodSolver::Ordering::Auto
+                                  : solve::CholmodSolver::Ordering::Metis;
+  }
   solve::NewtonSolver newton(problem, no);
   res.t_setup = ts.seconds();
 

@@ -2,11 +2,32 @@
 
 #include <cholmod.h>
 
+#include <omp.h>
+
 #include <cstring>
 
 #include "inflatable/core/error.hpp"
 
 namespace inflatable::solve {
+
+namespace {
+// Limits the OpenMP thread count (and so OpenBLAS's, OpenMP variant) for the lifetime of the guard.
+class BlasThreads {
+ public:
+  explicit BlasThreads(int n) : saved_(omp_get_max_threads()), active_(n > 0) {
+    if (active_) omp_set_num_threads(n);
+  }
+  ~BlasThreads() {
+    if (active_) omp_set_num_threads(saved_);
+  }
+  BlasThreads(const BlasThreads&) = delete;
+  BlasThreads& operator=(const BlasThreads&) = delete;
+
+ private:
+  int saved_;
+  bool active_;
+};
+}  // namespace
 
 struct CholmodSolver::Impl {
   cholmod_common c{};
@@ -72,6 +93,7 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   for (Index j = 0; j <= p.n; ++j) cp[j] = static_cast<SuiteSparse_long>(p.col_ptr[j]);
   for (Index k = 0; k < p.nnz(); ++k) ri[k] = static_cast<SuiteSparse_long>(p.row_idx[k]);
   std::memset(m.A->x, 0, sizeof(double) * static_cast<size_t>(p.nnz()));
+  BlasThreads threads(blas_threads_);
   m.L = cholmod_l_analyze(m.A, &m.c);
   if (!m.L || m.c.status < CHOLMOD_OK)
     throw_internal("CHOLMOD: symbolic analysis failed (status " + std::to_string(m.c.status) + ")");
@@ -84,6 +106,7 @@ bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
     throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
   std::memcpy(m.A->x, values.data(), sizeof(double) * values.size());
   double beta[2] = {shift, 0.0};
+  BlasThreads threads(blas_threads_);
   const int ok = cholmod_l_factorize_p(m.A, beta, nullptr, 0, m.L, &m.c);
   m.factor_ok = ok && m.c.status == CHOLMOD_OK && m.L->minor == m.L->n;
   if (!m.factor_ok && m.c.status != CHOLMOD_NOT_POSDEF && m.c.status < CHOLMOD_OK)
@@ -104,6 +127,7 @@ void CholmodSolver::solve(const VecX& b, VecX& x) const {
   B.x = const_cast<double*>(b.data());
   B.xtype = CHOLMOD_REAL;
   B.dtype = CHOLMOD_DOUBLE;
+  BlasThreads threads(blas_threads_);
   cholmod_dense* X = cholmod_l_solve(CHOLMOD_A, m.L, &B, &m.c);
   if (!X) throw_internal("CHOLMOD: solve failed");
   x = Eigen::Map<VecX>(static_cast<double*>(X->x), m.n);

@@ -13,7 +13,7 @@
 namespace fs = std::filesystem;
 using namespace inflatable;
 
-TEST_CASE("forward design example converges from the CLI", "[.physics][regression][forward]") {
+TEST_CASE("forward design example converges from the CLI", "[regression][cli][forward]") {
   const fs::path out = fs::temp_directory_path() / ("inflatable_fd_" + std::to_string(::getpid()));
   fs::remove_all(out);
   const std::string cmd = std::string(INFLATABLE_EXE) + " -q simulate " + testing::shared_data("forward_design_curves.obj") +

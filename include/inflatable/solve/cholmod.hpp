@@ -30,10 +30,15 @@ class CholmodSolver {
   // Nonzeros of the factor L (after analyze / factorize).
   double factor_nnz() const;
   std::string ordering_name() const;
+  // Threads the (OpenMP) BLAS may use inside CHOLMOD. Default 1: on the 2-core reference machine the
+  // supernodal factorization of 33k and 341k DoF sheets was 4-5x SLOWER with 2 BLAS threads (many small
+  // dense kernels, thread start-up and spin-wait dominate); 0 = the OpenMP default.
+  void set_blas_threads(int n) { blas_threads_ = n; }
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+  int blas_threads_ = 1;
 };
 
 }  // namespace inflatable::solve
