@@ -93,7 +93,6 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     return e;
   };
 
-  double mu = 0;  // LM damping (relative to the Hessian scale)
   double E = eval_energy(x);
   if (!std::isfinite(E)) {
     rep.status = NewtonStatus::NonFinite;
@@ -128,33 +127,19 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     Stopwatch tf;
     for (;;) {
       ++rep.factorizations;
-      ok = cholmod_.factorize(reduced_values_, (tau + mu) * scale);
+      ok = cholmod_.factorize(reduced_values_, tau * scale);
       if (ok) break;
       tau = std::max(4 * tau, beta_);
       if (tau > options_.tau_max) break;
     }
     rep.t_factorize += tf.seconds();
-    last_shift_ = (tau + mu) * scale;
+    last_shift_ = tau * scale;
     rep.last_tau = tau;
-    rep.last_damping = mu;
     if (!ok) {
       rep.status = NewtonStatus::ShiftDiverged;
       break;
     }
     rep.hessian_pd = (tau <= options_.pd_tolerance);
-    if (gnorm <= options_.grad_tol && tau == 0 && mu > 0) {
-      // Converged under damping: the unshifted Hessian must be positive definite too.
-      Stopwatch tf0;
-      ++rep.factorizations;
-      rep.hessian_pd = cholmod_.factorize(reduced_values_, 0.0);
-      if (rep.hessian_pd) {
-        last_shift_ = 0;
-      } else {
-        ++rep.factorizations;
-        cholmod_.factorize(reduced_values_, (tau + mu) * scale);  // keep a valid factor for the step
-      }
-      rep.t_factorize += tf0.seconds();
-    }
     if (tau > 0) {
       ++rep.shifted_iterations;
       beta_ = std::max(tau / 2, options_.beta_min);
@@ -179,7 +164,6 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       }
     }
     if (gnorm <= options_.grad_tol && rep.hessian_pd) {
-      rep.last_damping = 0;
       rep.status = NewtonStatus::Converged;
       break;
     }
@@ -232,22 +216,9 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       rep.status = NewtonStatus::LineSearchFailed;
       break;
     }
-    if (options_.adaptive_damping) {
-      // Quality of the quadratic model (unshifted Hessian) for the accepted step.
-      VecX s_acc = alpha * d, Hs;
-      symmetric_multiply(reduced_, reduced_values_, s_acc, Hs);
-      const double predicted = -(gf.dot(s_acc) + 0.5 * s_acc.dot(Hs));
-      const double actual = E - E_new;
-      const double rho = predicted > 0 ? actual / predicted : 0.0;
-      if (gd || alpha < 0.5 || rho < 0.25) {
-        mu = std::min(std::max(4 * mu, options_.damping_min), options_.damping_max);
-      } else if (alpha == 1.0 && rho > 0.75) {
-        mu = mu / 4 < options_.damping_min ? 0.0 : mu / 4;
-      }
-    }
     x = x_trial;  // the state of the problem is at x_trial = x
     E = E_new;
-    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, rep.last_damping, gd};
+    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, gd};
     rep.history.push_back(rec);
     if (on_iteration) on_iteration(rec);
   }

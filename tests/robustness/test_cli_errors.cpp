@@ -124,3 +124,23 @@ TEST_CASE("program basics: --version, --help, usage errors", "[robustness][cli]"
   Run w = run("simulate x.obj --no-such-option");
   CHECK(w.code == 2);
 }
+
+TEST_CASE("simulate: an equilibrium not reached exits 5 and still writes complete outputs", "[robustness][cli]") {
+  const fs::path d = scratch();
+  const fs::path out = d / "out_solver";
+  fs::remove_all(out);
+  write(d / "ok2.obj", square_curves());
+  write(d / "fused2.txt", "10 10\n");
+  write(d / "one_iteration.json", R"({"newton": {"max_iterations": 1}})");
+  const Run r = run("simulate " + (d / "ok2.obj").string() + " --fused-points " + (d / "fused2.txt").string() +
+                    " --config " + (d / "one_iteration.json").string() + " --out " + out.string());
+  INFO(r.err);
+  CHECK(r.code == 5);
+  CHECK(r.err.find("equilibrium not reached") != std::string::npos);
+  std::ifstream j(out / "simulate.json");
+  std::stringstream ss;
+  ss << j.rdbuf();
+  CHECK(ss.str().find("\"status\": \"max_iterations\"") != std::string::npos);
+  for (const char* f : {"sheet.obj", "deployed.obj", "deployed_bottom.obj", "deployed.ply"}) CHECK(fs::exists(out / f));
+  fs::remove_all(out);
+}

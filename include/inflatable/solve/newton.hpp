@@ -58,14 +58,6 @@ struct NewtonOptions {
   bool adaptive_projection = false;
   int project_off_after = 15;
   int project_on_after = 5;
-  // Levenberg-Marquardt-style damping on top of the Hessian modification: a relative identity shift mu
-  // that grows (x4, from damping_min) when the quadratic model predicts the step badly (backtracking or
-  // actual/predicted decrease < 1/4) and shrinks (/4, to 0) when it predicts well (> 3/4 at a full step).
-  // It keeps steps in nearly singular (slack, wrinkled) directions sane. Convergence is still only
-  // declared on a positive-definite UNshifted Hessian.
-  bool adaptive_damping = false;
-  double damping_min = 1e-8;
-  double damping_max = 1e-1;
   CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
 };
 
@@ -75,7 +67,6 @@ std::string to_string(NewtonStatus s);
 struct NewtonIteration {
   int iteration;
   double energy, grad_norm, tau, step_length, alpha;
-  double damping;  // LM damping used for this step
   bool gradient_descent;
 };
 
@@ -88,7 +79,6 @@ struct NewtonReport {
   int factorizations = 0;      // numeric factorizations (including failed attempts)
   int backtracks = 0, gd_steps = 0;
   double last_tau = 0;
-  double last_damping = 0;
   Index free_vars = 0;
   double factor_nnz = 0;
   // seconds
