@@ -66,8 +66,7 @@ void write_obj_positions(std::ostream& o, const MatX3& P, const sheet::SheetMesh
   }
 }
 
-// Faces in wall-then-tube order, as write_obj_positions and write_sheet_obj write them? No: keep the
-// sheet's own face order in the PLY so per-face data can be matched to the simulation.
+// Area-weighted average of a per-face value at the vertices (the PLY keeps the sheet's own face order).
 std::vector<float> vertex_average(const sheet::SheetMesh& m, const Eigen::VectorXd& face_values) {
   std::vector<double> sum(static_cast<std::size_t>(m.num_vertices()), 0.0), w(sum.size(), 0.0);
   for (Index f = 0; f < m.num_faces(); ++f) {
@@ -133,7 +132,6 @@ int run(const SimulateArgs& a) {
     throw Error(ErrorKind::Output, out_dir + ": exists and is not a directory");
 
   // --- solve --------------------------------------------------------------------------------------------
-  Stopwatch last_print;
   auto progress = [&](const solve::NewtonIteration& it) {
     spdlog::info("newton {:4d}  energy {: .10e}  |g| {:.3e}  tau {:.1e}  step {:.3e}{}", it.iteration, it.energy,
                  it.grad_norm, it.tau, it.step_length, it.gradient_descent ? "  (gradient descent)" : "");
