@@ -231,6 +231,7 @@ int run(const SimulateArgs& a) {
   j["energy_terms_nmm"] = {{"membrane", r.terms.membrane},
                            {"pressure", r.terms.pressure},
                            {"attraction", r.terms.attraction},
+                           {"bending", r.terms.bending},
                            {"total", r.terms.total()}};
   j["enclosed_volume_mm3"] = r.volume_mm3;
   j["max_principal_stretch"] = max_stretch;
@@ -240,6 +241,8 @@ int run(const SimulateArgs& a) {
                {"wall_faces", sheet.num_wall_faces()},
                {"boundary_loops", sheet.boundary_loops().size()}};
   j["pinned_vertices"] = r.pinned_vertices;
+  j["channel_width_mm"] = r.channel_width_mm;
+  j["bending_stiffness_nmm"] = r.physics.bending_stiffness;
   j["threads"] = num_threads();
   j["timings_s"] = {{"mesh", r.t_mesh},
                     {"setup", r.t_setup},

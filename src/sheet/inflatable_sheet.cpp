@@ -5,9 +5,12 @@
 #include <map>
 #include <numeric>
 
+#include <Eigen/Eigenvalues>
+
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/parallel.hpp"
 #include "inflatable/sheet/attraction.hpp"
+#include "inflatable/sheet/bending.hpp"
 #include "inflatable/sheet/pressure.hpp"
 
 namespace inflatable::sheet {
@@ -26,7 +29,46 @@ struct CompensatedSum {
   }
   double value() const { return sum + c; }
 };
+
+// Greedy element colouring: elements of one colour share no node, so they scatter without races.
+std::vector<std::vector<Index>> colour_elements(const std::vector<int>& nodes, int k, Index num_nodes) {
+  const Index ne = static_cast<Index>(nodes.size()) / k;
+  std::vector<std::uint64_t> used(static_cast<std::size_t>(num_nodes), 0);
+  std::vector<int> colour(static_cast<std::size_t>(ne), 0);
+  int ncol = 0;
+  for (Index e = 0; e < ne; ++e) {
+    const int* nd = &nodes[static_cast<std::size_t>(k * e)];
+    std::uint64_t mask = 0;
+    for (int a = 0; a < k; ++a) mask |= used[nd[a]];
+    int c = 0;
+    while (c < 64 && (mask >> c & 1u)) ++c;
+    if (c == 64) throw_internal("element colouring needs more than 64 colours (vertex of huge valence)");
+    colour[e] = c;
+    for (int a = 0; a < k; ++a) used[nd[a]] |= std::uint64_t(1) << c;
+    ncol = std::max(ncol, c + 1);
+  }
+  std::vector<std::vector<Index>> colours(static_cast<std::size_t>(ncol));
+  for (Index e = 0; e < ne; ++e) colours[colour[e]].push_back(e);
+  return colours;
+}
 }  // namespace
+
+double channel_width_estimate(const SheetMesh& mesh) {
+  // Outline of the channels: every edge of a tube face whose two corners are fused lies on a fusing curve,
+  // a wall's edge or the sheet boundary (a zero-width fusing curve counts once per side).
+  double tube_area = 0, outline = 0;
+  for (Index f = 0; f < mesh.num_faces(); ++f) {
+    if (mesh.is_wall_face(f)) continue;
+    const Vec2 p0 = mesh.V.row(mesh.F(f, 0)).transpose(), p1 = mesh.V.row(mesh.F(f, 1)).transpose(),
+               p2 = mesh.V.row(mesh.F(f, 2)).transpose();
+    tube_area += 0.5 * std::abs((p1 - p0).x() * (p2 - p0).y() - (p1 - p0).y() * (p2 - p0).x());
+    for (int k = 0; k < 3; ++k) {
+      const int a = mesh.F(f, k), b = mesh.F(f, (k + 1) % 3);
+      if (mesh.fused[a] && mesh.fused[b]) outline += (mesh.V.row(a) - mesh.V.row(b)).norm();
+    }
+  }
+  return outline > 0 ? 2 * tube_area / outline : 0.0;
+}
 
 InflatableSheet::InflatableSheet(SheetMesh mesh, SheetPhysics physics) : mesh_(std::move(mesh)) {
   const Index n = mesh_.num_vertices(), m = mesh_.num_faces();
@@ -46,6 +88,14 @@ void InflatableSheet::set_physics(const SheetPhysics& p) {
   membrane_.stiffness = p.stiffness();
   membrane_.relax_eps = p.relax_eps;
   membrane_.tension_field = p.tension_field;
+  membrane_.compression_eps = p.compression_eps;
+  wall_membrane_ = membrane_;
+  wall_membrane_.tension_field = p.tension_field && p.wall_tension_field;
+  if (!rest_.empty()) {
+    if ((p.bending_stiffness > 0) != !hinge_nodes_.empty())
+      throw_internal("set_physics: switching bending on or off needs a new InflatableSheet (sparsity pattern)");
+    update_hinge_stiffness();
+  }
 }
 
 void InflatableSheet::build_topology() {
@@ -71,23 +121,9 @@ void InflatableSheet::build_topology() {
       elem_nodes_[3 * f + k] = top_[mesh_.F(f, k)];
       elem_nodes_[3 * (m + f) + k] = bottom_[mesh_.F(f, k)];
     }
-  // Greedy element colouring: elements of one colour share no node, so they scatter without races.
-  std::vector<std::uint64_t> used(static_cast<std::size_t>(num_nodes_), 0);
-  std::vector<int> colour(static_cast<std::size_t>(2 * m), 0);
-  int ncol = 0;
-  for (Index e = 0; e < 2 * m; ++e) {
-    const int* nd = &elem_nodes_[3 * e];
-    const std::uint64_t mask = used[nd[0]] | used[nd[1]] | used[nd[2]];
-    int c = 0;
-    while (c < 64 && (mask >> c & 1u)) ++c;
-    if (c == 64) throw_internal("element colouring needs more than 64 colours (vertex of huge valence)");
-    colour[e] = c;
-    for (int k = 0; k < 3; ++k) used[nd[k]] |= std::uint64_t(1) << c;
-    ncol = std::max(ncol, c + 1);
-  }
-  colours_.assign(static_cast<std::size_t>(ncol), {});
-  for (Index e = 0; e < 2 * m; ++e) colours_[colour[e]].push_back(e);
-  scatter_.build(num_nodes_, {{&elem_nodes_, 3}});
+  colours_ = colour_elements(elem_nodes_, 3, num_nodes_);
+  build_hinges();
+  scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, 4}});
 
   // Boundary loops from boundary edges (edges with one incident face), following face orientation.
   std::map<std::pair<int, int>, int> edge_count;
@@ -140,6 +176,59 @@ void InflatableSheet::build_rest() {
       throw_input("sheet: triangle " + std::to_string(f) + " is degenerate or clockwise (signed area " +
                   std::to_string(a2 / 2) + " mm^2)");
     rest_[f] = make_rest_triangle(p0, p1, p2);
+  }
+  update_hinge_stiffness();
+}
+
+void InflatableSheet::build_hinges() {
+  hinge_nodes_.clear();
+  hinge_kappa_.clear();
+  hinge_colours_.clear();
+  if (!(physics_.bending_stiffness > 0)) return;
+  // Interior edges: the face that has the edge as (a -> b) in its counter-clockwise order holds the
+  // opposite corner x2, the face with (b -> a) holds x3.
+  const Index m = mesh_.num_faces();
+  std::map<std::pair<int, int>, int> opposite;  // directed edge (a, b) -> opposite corner
+  for (Index f = 0; f < m; ++f)
+    for (int k = 0; k < 3; ++k)
+      opposite[{mesh_.F(f, k), mesh_.F(f, (k + 1) % 3)}] = mesh_.F(f, (k + 2) % 3);
+  for (const auto& [edge, c2] : opposite) {
+    const auto [a, b] = edge;
+    if (a > b) continue;
+    auto it = opposite.find({b, a});
+    if (it == opposite.end()) continue;
+    const int c3 = it->second;
+    // Only where the film can fold freely: edges on fusing curves, wall edges and wall interiors (both
+    // corners fused). Tube interiors are held by the pressure; hinges there would only add fill.
+    if (!mesh_.fused[a] || !mesh_.fused[b]) continue;
+    for (int s = 0; s < 2; ++s) {
+      hinge_nodes_.push_back(node(s, a));
+      hinge_nodes_.push_back(node(s, b));
+      hinge_nodes_.push_back(node(s, c2));
+      hinge_nodes_.push_back(node(s, c3));
+    }
+  }
+  hinge_colours_ = colour_elements(hinge_nodes_, 4, num_nodes_);
+}
+
+void InflatableSheet::update_hinge_stiffness() {
+  hinge_kappa_.assign(hinge_nodes_.size() / 4, 0.0);
+  if (hinge_kappa_.empty()) return;
+  // Rest vertex of each hinge node: both sheets of a hinge share the rest geometry.
+  std::vector<Index> vertex_of(static_cast<std::size_t>(num_nodes_));
+  for (Index v = 0; v < mesh_.num_vertices(); ++v) {
+    vertex_of[top_[v]] = v;
+    vertex_of[bottom_[v]] = v;
+  }
+  const double D = physics_.bending_stiffness;
+  for (std::size_t h = 0; h < hinge_kappa_.size(); ++h) {
+    const int* nd = &hinge_nodes_[4 * h];
+    const Vec2 p0 = mesh_.V.row(vertex_of[nd[0]]).transpose(), p1 = mesh_.V.row(vertex_of[nd[1]]).transpose();
+    const Vec2 p2 = mesh_.V.row(vertex_of[nd[2]]).transpose(), p3 = mesh_.V.row(vertex_of[nd[3]]).transpose();
+    auto area = [](const Vec2& u, const Vec2& v, const Vec2& w) {
+      return 0.5 * std::abs((v - u).x() * (w - u).y() - (v - u).y() * (w - u).x());
+    };
+    hinge_kappa_[h] = hinge_stiffness(D, (p1 - p0).norm(), area(p0, p1, p2) + area(p1, p0, p3));
   }
 }
 
@@ -217,6 +306,13 @@ Mat3 InflatableSheet::corners(const VecX& x, Index e) const {
   return X;
 }
 
+Mat34 InflatableSheet::hinge_corners(const VecX& x, Index h) const {
+  Mat34 X;
+  const int* nd = &hinge_nodes_[static_cast<std::size_t>(4 * h)];
+  for (int k = 0; k < 4; ++k) X.col(k) = x.segment<3>(3 * nd[k]);
+  return X;
+}
+
 EnergyTerms InflatableSheet::energy(const VecX& x) const {
   const Index m = mesh_.num_faces();
   const int nt = num_threads();
@@ -225,15 +321,21 @@ EnergyTerms InflatableSheet::energy(const VecX& x) const {
     const int t = this_thread_index();
     const Index f = e < m ? e : e - m;
     const Mat3 X = corners(x, e);
-    mem[t].add(membrane_element(X, rest_[f], membrane_, nullptr, nullptr));
+    mem[t].add(membrane_element(X, rest_[f], params(f), nullptr, nullptr));
     if (!wall_face_[f]) pre[t].add(pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, nullptr));
   });
+  std::vector<CompensatedSum> ben(static_cast<std::size_t>(nt));
+  parallel_for(static_cast<Index>(hinge_kappa_.size()), [&](Index h) {
+    ben[this_thread_index()].add(hinge_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, nullptr));
+  });
   EnergyTerms terms;
-  CompensatedSum sm, sp, sa;
+  CompensatedSum sm, sp, sa, sb;
   for (int t = 0; t < nt; ++t) {
     sm.add(mem[t].value());
     sp.add(pre[t].value());
+    sb.add(ben[t].value());
   }
+  terms.bending = sb.value();
   for (std::size_t i = 0; i < att_nodes_.size(); ++i)
     sa.add(attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], nullptr, nullptr));
   terms.membrane = sm.value();
@@ -251,13 +353,22 @@ void InflatableSheet::gradient(const VecX& x, VecX& g) const {
       const Index f = e < m ? e : e - m;
       const Mat3 X = corners(x, e);
       Vec9 ge, gp;
-      membrane_element(X, rest_[f], membrane_, &ge, nullptr);
+      membrane_element(X, rest_[f], params(f), &ge, nullptr);
       if (!wall_face_[f]) {
         pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, &gp, nullptr);
         ge += gp;
       }
       const int* nd = &elem_nodes_[3 * e];
       for (int k = 0; k < 3; ++k) g.segment<3>(3 * nd[k]) += ge.segment<3>(3 * k);
+    });
+  }
+  for (const auto& col : hinge_colours_) {
+    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
+      const Index h = col[i];
+      Vec12 gh;
+      hinge_element(hinge_corners(x, h), hinge_kappa_[h], &gh, nullptr);
+      const int* nd = &hinge_nodes_[static_cast<std::size_t>(4 * h)];
+      for (int k = 0; k < 4; ++k) g.segment<3>(3 * nd[k]) += gh.segment<3>(3 * k);
     });
   }
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {
@@ -267,7 +378,17 @@ void InflatableSheet::gradient(const VecX& x, VecX& g) const {
   }
 }
 
-void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double scale) const {
+namespace {
+template <int N>
+void project_psd(Eigen::Matrix<double, N, N>& H) {
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(H);
+  const auto& lam = es.eigenvalues();
+  if (lam[0] >= 0) return;
+  H = es.eigenvectors() * lam.cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
+}
+}  // namespace
+
+void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double scale, bool project) const {
   const Index m = mesh_.num_faces();
   const auto& pat = scatter_.pattern();
   if (static_cast<Index>(values.size()) != pat.nnz()) values.assign(static_cast<std::size_t>(pat.nnz()), 0.0);
@@ -277,13 +398,24 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
       const Index f = e < m ? e : e - m;
       const Mat3 X = corners(x, e);
       Mat9 He, Hp;
-      membrane_element(X, rest_[f], membrane_, nullptr, &He);
+      membrane_element(X, rest_[f], params(f), nullptr, &He);
+      if (project) project_psd(He);
       if (!wall_face_[f]) {
         pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, &Hp);
         He += Hp;
       }
       He *= scale;
       scatter_.scatter<3>(0, e, He, &elem_nodes_[3 * e], values.data());
+    });
+  }
+  for (const auto& col : hinge_colours_) {
+    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
+      const Index h = col[i];
+      Mat12 Hh;
+      hinge_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh);
+      if (project) project_psd(Hh);
+      Hh *= scale;
+      scatter_.scatter<4>(1, h, Hh, &hinge_nodes_[static_cast<std::size_t>(4 * h)], values.data());
     });
   }
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {

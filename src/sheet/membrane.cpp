@@ -62,7 +62,22 @@ inline void biaxial_density(const Mat2& C, double k, bool with_hessian, Membrane
   }
 }
 
+inline void relaxed_density(const Mat2& C, const MembraneParams& p, bool with_hessian, MembraneDensity& out);
+
 inline void density_impl(const Mat2& C, const MembraneParams& p, bool with_hessian, MembraneDensity& out) {
+  relaxed_density(C, p, with_hessian, out);
+  if (p.tension_field && p.compression_eps > 0.0) {
+    // + eps_c x the unrelaxed density: a small true resistance to compression (and a barrier against
+    // collapsing triangles) on top of the tension field.
+    MembraneDensity full;
+    biaxial_density(C, p.compression_eps * p.stiffness, with_hessian, full);
+    out.psi += full.psi;
+    out.dpsi_dC += full.dpsi_dC;
+    if (with_hessian) out.d2psi_dC2 += full.d2psi_dC2;
+  }
+}
+
+inline void relaxed_density(const Mat2& C, const MembraneParams& p, bool with_hessian, MembraneDensity& out) {
   const double k = p.stiffness;
   if (with_hessian) out.d2psi_dC2.setZero();
   if (!p.tension_field) {
@@ -196,7 +211,8 @@ double membrane_element(const Mat3& X, const RestTriangle& r, const MembranePara
   density_impl(C, p, hess != nullptr, dens);
   if (state) *state = dens.state;
   const double A = r.area;
-  const bool slack = dens.state == TensionState::Slack;
+  // Zero stress (and zero geometric stiffness) only in a slack element without compression stiffness.
+  const bool slack = dens.state == TensionState::Slack && !(p.tension_field && p.compression_eps > 0.0);
   const Mat2 S = 2.0 * dens.dpsi_dC;  // PK2 stress
 
   if (grad) {

@@ -19,6 +19,6 @@ void InflationProblem::gradient(VecX& g) {
   g *= s_ * L_;
 }
 
-void InflationProblem::hessian(std::vector<double>& values) { sheet_.hessian(x_, values, s_ * L_ * L_); }
+void InflationProblem::hessian(std::vector<double>& values) { sheet_.hessian(x_, values, s_ * L_ * L_, project_); }
 
 }  // namespace inflatable::simulate

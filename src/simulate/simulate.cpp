@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <Eigen/Geometry>
@@ -22,6 +23,10 @@ const Json& default_config() {
       "thickness_mm": 0.075,
       "pressure_mpa": 0.025,
       "tension_field": true,
+      "wall_tension_field": false,
+      "compression_stiffness": 1e-4,
+      "hinge_stabilization": 0.005,
+      "film_bending": false,
       "relaxed_stiffness_eps": 1e-9
     },
     "mesh": {
@@ -34,7 +39,8 @@ const Json& default_config() {
     "boundary": { "mode": "free", "loops": [] },
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
-    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis" }
+    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive",
+                "pressure_steps": [], "pressure_step_grad_tol": 1e-6 }
   })");
   return d;
 }
@@ -45,6 +51,10 @@ const std::vector<ConfigRule>& config_rules() {
       {"/physics/thickness_mm", T::Number, 0, 100, true, {}, "film thickness h (mm); membrane stiffness k = E h / 6"},
       {"/physics/pressure_mpa", T::Number, 0, 100, true, {}, "inflation pressure p (MPa; 0.025 MPa = 0.25 bar)"},
       {"/physics/tension_field", T::Boolean, 0, 0, false, {}, "tension-field relaxation (film wrinkles instead of resisting compression)"},
+      {"/physics/wall_tension_field", T::Boolean, 0, 0, false, {}, "tension-field relaxation in the fused walls too (false: walls resist compression)"},
+      {"/physics/hinge_stabilization", T::Number, 0, 1e3, false, {}, "bending stiffness that removes the membrane's zero-energy fold modes, as D = value x p r^3 (r = typical channel width / pi); 0 = pure membrane"},
+      {"/physics/film_bending", T::Boolean, 0, 0, false, {}, "add the film's own bending stiffness E h^3 / 9"},
+      {"/physics/compression_stiffness", T::Number, 0, 1, false, {}, "real stiffness against compression of the tension-field film, relative to k (keeps wrinkled regions determinate and triangles from collapsing); 0 = pure tension field"},
       {"/physics/relaxed_stiffness_eps", T::Number, 0, 1, false, {}, "Hessian-only stiffness of slack/wrinkled directions, relative to k"},
       {"/mesh/max_triangle_area_mm2", T::Number, 0, 1e12, false, {}, "largest tube triangle (mm^2); 0 = sheet bounding-box area / 5000"},
       {"/mesh/auto_edges_per_channel", T::Integer, 1, 1000, false, {}, "automatic triangle size: about this many edges across a typical channel (estimated as 2 x sheet area / curve length)"},
@@ -61,6 +71,9 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/max_iterations", T::Integer, 1, 1e9, false, {}, "Newton iteration limit"},
       {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the nondimensional gradient norm"},
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
+      {"/newton/projection", T::String, 0, 0, false, {"adaptive", "always", "off"}, "per-element PSD projection of the membrane and bending Hessians: adaptive = projected until 15 positive-definite iterations in a row, then exact (back on after 5 indefinite ones)"},
+      {"/newton/pressure_steps", T::NumberArray, 1, 1e6, false, {}, "pressure continuation: solve first at these multiples of the pressure (each warm-starting the next), then at the pressure itself"},
+      {"/newton/pressure_step_grad_tol", T::Number, 0, 1, false, {}, "gradient tolerance of the continuation steps"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/max_backtracks", T::Integer, 1, 200, false, {}, "line-search halvings before the gradient-descent fallback"},
   };
@@ -200,6 +213,14 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   ph.pressure = cfg["physics"]["pressure_mpa"].get<double>();
   ph.tension_field = cfg["physics"]["tension_field"].get<bool>();
   ph.relax_eps = cfg["physics"]["relaxed_stiffness_eps"].get<double>();
+  ph.wall_tension_field = cfg["physics"]["wall_tension_field"].get<bool>();
+  ph.compression_eps = cfg["physics"]["compression_stiffness"].get<double>();
+  res.channel_width_mm = sheet::channel_width_estimate(res.mesh);
+  {
+    const double r = res.channel_width_mm / M_PI;
+    ph.bending_stiffness = cfg["physics"]["hinge_stabilization"].get<double>() * ph.pressure * r * r * r;
+    if (cfg["physics"]["film_bending"].get<bool>()) ph.bending_stiffness += ph.film_bending_stiffness();
+  }
   res.physics = ph;
   sheet::InflatableSheet sheet(res.mesh, ph);
   res.sim_dof = sheet.num_vars();
@@ -212,7 +233,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   const double L = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
   const double amp = cfg["start"]["perturbation"].get<double>() * L;
   std::mt19937_64 rng(cfg["start"]["seed"].get<std::uint64_t>());
-  if (!input.has_initial && cfg["start"]["shape"].get<std::string>() == "dome") {
+  if (!input.has_initial && !input.has_initial_state && cfg["start"]["shape"].get<std::string>() == "dome") {
     // Paraboloid cap over the sheet's bounding circle: z = h (1 - r^2 / R^2), h = dome_height * L.
     const Vec2 centre = 0.5 * (V.colwise().maxCoeff() + V.colwise().minCoeff()).transpose();
     const double R2 = (V.rowwise() - centre.transpose()).rowwise().squaredNorm().maxCoeff();
@@ -224,6 +245,12 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     }
   }
   std::uniform_real_distribution<double> U(0.0, 1.0);
+  if (input.has_initial_state) {
+    // Warm start from a full state of this sheet (e.g. an earlier equilibrium): no perturbation.
+    if (input.initial_state.size() != sheet.num_vars())
+      throw_internal("run_simulate: initial state has the wrong size for this sheet");
+    x = input.initial_state;
+  } else
   for (Index v = 0; v < res.mesh.num_vertices(); ++v) {
     // A common random offset breaks the up/down symmetry of the whole sheet; tube vertices also get a
     // separation of the two sheets so that pressure has a volume to act on from the first step.
@@ -281,6 +308,14 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   no.beta = cfg["newton"]["beta"].get<double>();
   no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
   {
+    const std::string pr = cfg["newton"]["projection"].get<std::string>();
+    no.adaptive_projection = pr == "adaptive";
+    if (pr == "always") {
+      no.adaptive_projection = true;
+      no.project_off_after = std::numeric_limits<int>::max();
+    }
+  }
+  {
     const std::string o = cfg["newton"]["ordering"].get<std::string>();
     no.ordering = o == "amd"      ? solve::CholmodSolver::Ordering::Amd
                   : o == "nesdis" ? solve::CholmodSolver::Ordering::Nesdis
@@ -292,7 +327,44 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
 
   Stopwatch tsol;
   VecX xs = problem.to_scaled(x);
-  res.report = newton.solve(xs, progress);
+  {
+    // Pressure continuation: a higher pressure stretches the film more, so the sheet inflates in fewer,
+    // longer Newton steps; the taut shape hardly depends on the pressure, so each stage warm-starts the next.
+    std::vector<double> factors = cfg["newton"]["pressure_steps"].get<std::vector<double>>();
+    factors.push_back(1.0);
+    solve::NewtonReport total;
+    for (std::size_t i = 0; i < factors.size(); ++i) {
+      const bool last = i + 1 == factors.size();
+      sheet::SheetPhysics pf = ph;
+      pf.pressure = ph.pressure * factors[i];
+      sheet.set_physics(pf);
+      newton.options().grad_tol = last ? no.grad_tol : cfg["newton"]["pressure_step_grad_tol"].get<double>();
+      if (!last) spdlog::info("pressure continuation: stage {} of {} at {} MPa", i + 1, factors.size(), pf.pressure);
+      solve::NewtonReport r = newton.solve(xs, progress);
+      total.iterations += r.iterations;
+      total.factorizations += r.factorizations;
+      total.shifted_iterations += r.shifted_iterations;
+      total.backtracks += r.backtracks;
+      total.gd_steps += r.gd_steps;
+      total.t_energy += r.t_energy;
+      total.t_gradient += r.t_gradient;
+      total.t_hessian += r.t_hessian;
+      total.t_analyze += r.t_analyze;
+      total.t_factorize += r.t_factorize;
+      total.t_solve += r.t_solve;
+      total.t_total += r.t_total;
+      total.history.insert(total.history.end(), r.history.begin(), r.history.end());
+      total.status = r.status;
+      total.energy = r.energy;
+      total.grad_norm = r.grad_norm;
+      total.hessian_pd = r.hessian_pd;
+      total.last_tau = r.last_tau;
+      total.free_vars = r.free_vars;
+      total.factor_nnz = r.factor_nnz;
+      if (r.status != solve::NewtonStatus::Converged && r.status != solve::NewtonStatus::MaxIterations) break;
+    }
+    res.report = std::move(total);
+  }
   res.t_solve = tsol.seconds();
   x = problem.from_scaled(xs);
   if (use_frame) apply_frame(sheet, x, frame, false);

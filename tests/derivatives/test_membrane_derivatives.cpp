@@ -287,6 +287,31 @@ TEST_CASE("membrane element FD gradient and Hessian in each state", "[membrane][
   }
 }
 
+TEST_CASE("membrane with compression stiffness: FD gradient and Hessian in all three states", "[membrane][derivatives]") {
+  std::mt19937 rng(15);
+  for (TensionState state : {TensionState::Slack, TensionState::Uniaxial, TensionState::Biaxial}) {
+    MembraneParams p{3.75, 0.0, true};
+    p.compression_eps = 1e-3;
+    MembraneParams pure = p;
+    pure.compression_eps = 0.0;
+    MembraneParams nh{3.75 * 1e-3, 0.0, false};
+    for (int trial = 0; trial < 6; ++trial) {
+      const Tri t = random_rest(rng);
+      const Vec2 s = random_stretches(rng, state, true);
+      const Mat3 X = corners(make_F(s[0], s[1], uniform(rng, 0, 3.14), random_rotation(rng)), t,
+                             Vec3(uniform(rng, -2, 2), uniform(rng, -2, 2), uniform(rng, -2, 2)));
+      TensionState st;
+      const double E = membrane_element(X, t.r, p, nullptr, nullptr, &st);
+      REQUIRE(st == state);
+      // energy = relaxed + eps_c x unrelaxed
+      CHECK(E == Approx(membrane_element(X, t.r, pure, nullptr, nullptr) + membrane_element(X, t.r, nh, nullptr, nullptr))
+                     .epsilon(1e-12));
+      CHECK(E > 0.0);  // even slack elements store energy now
+      fd_check_element(X, t, p, "compression stiffness");
+    }
+  }
+}
+
 TEST_CASE("membrane slack state: zero energy and gradient, eps-Hessian of the stated form", "[membrane][derivatives]") {
   std::mt19937 rng(6);
   for (int trial = 0; trial < 10; ++trial) {

@@ -1,6 +1,7 @@
-// Finite-difference tests of the assembled two-sheet energy (membrane + pressure + attraction) and of the
+// Finite-difference tests of the assembled two-sheet energy (membrane + pressure + attraction + bending) and of the
 // nondimensional inflation problem the Newton solver sees.
 #include <catch2/catch.hpp>
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <random>
 
@@ -40,6 +41,8 @@ TEST_CASE("two-sheet energy: gradient and Hessian match finite differences", "[d
   sheet::SheetPhysics ph;
   ph.relax_eps = 0;
   ph.pressure = 0.3;
+  ph.bending_stiffness = GENERATE(0.0, 0.5);  // with and without the hinge bending term
+  ph.wall_tension_field = GENERATE(true, false);
   sheet::InflatableSheet s(m, ph);
   REQUIRE(s.num_wall_faces() > 0);
   REQUIRE(s.num_wall_faces() < s.num_faces());
@@ -139,4 +142,31 @@ TEST_CASE("inflation problem: scaled gradient and Hessian are consistent", "[der
         return gy;
       },
       xs, dense(prob.hessian_pattern(), hv), opt);
+}
+
+TEST_CASE("projected sheet Hessian is positive semi-definite without pressure", "[sheet]") {
+  sheet::SheetMesh m = testing::straight_channels(2, 2.0, 0.6, 3.0, 0.75, 2);
+  sheet::SheetPhysics ph;
+  ph.pressure = 0.0;
+  ph.bending_stiffness = 0.5;
+  ph.compression_eps = 1e-3;
+  sheet::InflatableSheet s(m, ph);
+  const VecX x = random_state(s, 5, 0.95);  // partly compressed: the exact Hessian is indefinite
+  std::vector<double> exact(static_cast<std::size_t>(s.hessian_pattern().nnz()), 0.0), proj = exact;
+  s.hessian(x, exact, 1.0, false);
+  s.hessian(x, proj, 1.0, true);
+  Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> ee(dense(s.hessian_pattern(), exact)), ep(dense(s.hessian_pattern(), proj));
+  const double scale = ee.eigenvalues().cwiseAbs().maxCoeff();
+  INFO("exact min eigenvalue " << ee.eigenvalues().minCoeff() << ", projected " << ep.eigenvalues().minCoeff());
+  CHECK(ee.eigenvalues().minCoeff() < -1e-6 * scale);
+  CHECK(ep.eigenvalues().minCoeff() > -1e-10 * scale);
+}
+
+TEST_CASE("channel width estimate is exact for parallel channels", "[sheet]") {
+  for (double w : {2.0, 5.0}) {
+    sheet::SheetMesh m = testing::straight_channels(3, w, 1.0, 20.0, 0.5, 3);
+    // tube strips of width w and length 20 bordered by fused rows; the sealed ends add their short edges
+    const double expected = 2 * (3 * w * 20.0) / (3 * (2 * 20.0 + 2 * w));
+    CHECK(sheet::channel_width_estimate(m) == Approx(expected).epsilon(1e-9));
+  }
 }

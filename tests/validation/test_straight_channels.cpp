@@ -40,7 +40,7 @@ sheet::Layout channel_layout(int n, double w, double d, double len, double seg) 
 }
 }  // namespace
 
-TEST_CASE("straight channels contract by (2w/pi + d)/(w + d) and keep their length", "[.physics][validation][channels]") {
+TEST_CASE("straight channels contract by (2w/pi + d)/(w + d) and keep their length", "[physics][validation][channels]") {
   for (double ratio : {2.0, 4.0}) {
     const double d = 2.0, w = ratio * d, len = 60.0;
     const int n = 5;

@@ -17,6 +17,7 @@
 #include <array>
 #include <vector>
 
+#include "inflatable/sheet/bending.hpp"
 #include "inflatable/sheet/membrane.hpp"
 #include "inflatable/sheet/sheet_mesh.hpp"
 #include "inflatable/solve/sparse.hpp"
@@ -29,13 +30,22 @@ struct SheetPhysics {
   double pressure = 0.025;        // MPa
   double relax_eps = 1e-9;        // Hessian-only stiffness of slack / wrinkled directions (relative to k)
   bool tension_field = true;
+  bool wall_tension_field = false;  // true: tension field in the fused walls too (false: full neo-Hookean)
+  double compression_eps = 0.0;     // MembraneParams::compression_eps of the tube (tension-field) film
+  double bending_stiffness = 0.0;  // D (N mm) of the hinge bending term (bending.hpp); 0 = pure membrane
   double stiffness() const { return youngs_modulus * thickness / 6.0; }  // N/mm
+  // The film's own bending stiffness E h^3 / (12 (1 - nu^2)) with nu = 1/2 (incompressible), N mm.
+  double film_bending_stiffness() const { return youngs_modulus * thickness * thickness * thickness / 9.0; }
 };
 
 struct EnergyTerms {
-  double membrane = 0, pressure = 0, attraction = 0;
-  double total() const { return membrane + pressure + attraction; }
+  double membrane = 0, pressure = 0, attraction = 0, bending = 0;
+  double total() const { return membrane + pressure + attraction + bending; }
 };
+
+// Typical channel width of a sheet (mm): 2 x tube area / length of the channels' outline (the edges of tube
+// faces with both corners fused); exact for long parallel channels.
+double channel_width_estimate(const SheetMesh& mesh);
 
 class InflatableSheet {
  public:
@@ -76,7 +86,9 @@ class InflatableSheet {
   EnergyTerms energy(const VecX& x) const;
   void gradient(const VecX& x, VecX& g) const;
   const solve::SparsityPattern& hessian_pattern() const { return scatter_.pattern(); }
-  void hessian(const VecX& x, std::vector<double>& values, double scale = 1.0) const;
+  // project: every membrane and bending element Hessian is replaced by its positive semi-definite part
+  // (negative eigenvalues clamped to 0); the pressure and attraction terms stay exact.
+  void hessian(const VecX& x, std::vector<double>& values, double scale = 1.0, bool project = false) const;
 
   // Enclosed tube volume V (mm^3) and the per-face principal stretches / tension states of sheet s.
   double volume(const VecX& x) const;
@@ -89,17 +101,27 @@ class InflatableSheet {
  private:
   void build_topology();
   void build_rest();
+  void build_hinges();
+  void update_hinge_stiffness();
+  Mat34 hinge_corners(const VecX& x, Index h) const;
   Mat3 corners(const VecX& x, Index e) const;
 
   SheetMesh mesh_;
   SheetPhysics physics_;
   MembraneParams membrane_;
+  MembraneParams wall_membrane_;
+  const MembraneParams& params(Index f) const { return wall_face_[f] ? wall_membrane_ : membrane_; }
   Index num_nodes_ = 0;
   std::vector<int> top_, bottom_;
   std::vector<char> wall_face_;
   std::vector<int> elem_nodes_;          // 2m x 3
   std::vector<RestTriangle> rest_;       // m (shared by both copies)
   std::vector<std::vector<Index>> colours_;  // element indices per colour (no shared node inside a colour)
+  // Bending hinges (only when physics.bending_stiffness > 0): per sheet and interior edge, 4 nodes
+  // (edge x0 x1, opposite corners x2 x3; bending.hpp) and the stiffness kappa.
+  std::vector<int> hinge_nodes_;
+  std::vector<double> hinge_kappa_;
+  std::vector<std::vector<Index>> hinge_colours_;
   std::vector<int> att_nodes_;           // attraction: node per attracted vertex
   std::vector<Vec3> att_targets_;
   std::vector<double> att_weights_;

@@ -49,6 +49,10 @@ struct MembraneParams {
   double stiffness = 3.75;  // k = E h / 6, N/mm (E = 300 MPa, h = 0.075 mm)
   double relax_eps = 1e-6;  // Hessian-only relaxation stiffness factor (dimensionless)
   bool tension_field = true;
+  // With tension_field: eps_c x the unrelaxed Biaxial density is added to the relaxed one (energy,
+  // gradient and Hessian), a small real compression stiffness that makes slack and wrinkled directions
+  // determinate and keeps triangles from collapsing (psi -> inf as det C -> 0). 0 = pure tension field.
+  double compression_eps = 0.0;
 };
 
 enum class TensionState : int { Slack = 0, Uniaxial = 1, Biaxial = 2 };

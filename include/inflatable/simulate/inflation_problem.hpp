@@ -25,12 +25,14 @@ class InflationProblem : public solve::Problem {
   const solve::SparsityPattern& hessian_pattern() override { return sheet_.hessian_pattern(); }
   void hessian(std::vector<double>& values) override;
   std::vector<Index> fixed_vars() const override { return fixed_; }
+  void set_hessian_projection(bool project) override { project_ = project; }
 
  private:
   const sheet::InflatableSheet& sheet_;
   std::vector<Index> fixed_;
   double L_ = 1, s_ = 1;
   VecX x_;
+  bool project_ = false;
 };
 
 }  // namespace inflatable::simulate

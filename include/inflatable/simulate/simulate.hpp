@@ -23,7 +23,8 @@ struct SimulateResult {
   Index sim_dof = 0, fixed_vars = 0;
   double t_mesh = 0, t_setup = 0, t_solve = 0;
   std::vector<int> pinned_vertices;  // rigid-motion pins (free boundary)
-  sheet::SheetPhysics physics;
+  sheet::SheetPhysics physics;  // as simulated (bending_stiffness resolved)
+  double channel_width_mm = 0;   // typical channel width (channel_width_estimate)
 };
 
 // How the stage gets its sheet.
@@ -34,6 +35,8 @@ struct SimulateInput {
   sheet::SheetMesh mesh;                    // a ready sheet mesh
   bool has_initial = false;
   MatX3 initial_positions;                  // per vertex, both sheets start there (mesh input only)
+  bool has_initial_state = false;
+  VecX initial_state;                       // full variables of both sheets (mesh input only), e.g. r.x
   bool has_targets = false;
   MatX3 attraction_targets;                 // per vertex
 };

@@ -1,0 +1,40 @@
+// Discrete-shell bending of one hinge (two sheet triangles sharing an edge), used as a small,
+// physically scaled regularization of the membrane model (paper sec. 3.3 has none): a membrane has no
+// resistance to folding, so a free sheet has zero-energy hinge modes at the walls (a wall strip between
+// two round tubes can tilt or fold at no cost, and a row of channels can accordion). A film of bending
+// stiffness D resists those folds; at the walls the crease energies of the top and bottom sheets are
+// balanced exactly when the wall leaves each tube symmetrically, which selects the flat configuration the
+// metric model of the paper assumes.
+//
+// Hinge corners (columns of X, mm): x0, x1 the shared edge; x2 the opposite corner of triangle
+// T1 = (x0, x1, x2), x3 the opposite corner of T2 = (x1, x0, x3) (both counter-clockwise at rest, so the
+// normals n1 = (x1 - x0) x (x2 - x0) and n2 = (x3 - x0) x (x1 - x0) agree on a flat sheet).
+//   theta  = atan2(((n1 x n2) . e) / |e|, n1 . n2),  e = x1 - x0   (signed dihedral angle, 0 when flat)
+//   energy = kappa theta^2,   kappa = (D / 2) |e_rest|^2 / (A1_rest + A2_rest)
+// (for a strip-meshed cylinder of radius R this sums to the continuum (D / 2) R^-2 per area).
+// Gradient of theta (closed form, invariant under rigid motions):
+//   g2 = -|e| n1 / |n1|^2,  g3 = -|e| n2 / |n2|^2,
+//   g0 = -(1 - t1) g2 - (1 - t2) g3,  g1 = -t1 g2 - t2 g3,
+//   t1 = (x2 - x0).e / |e|^2, t2 = (x3 - x0).e / |e|^2  (foot points of x2, x3 on the edge).
+// The Hessian of theta is the exact derivative of these expressions; energy Hessian
+// 2 kappa (g g^T + theta H_theta) (indefinite in general; Newton's shift handles it).
+// Ordering: (x0, x1, x2, x3), 3 components each. No heap allocation, no throw.
+#pragma once
+#include "inflatable/core/types.hpp"
+
+namespace inflatable::sheet {
+
+using Vec12 = Eigen::Matrix<double, 12, 1>;
+using Mat12 = Eigen::Matrix<double, 12, 12>;
+using Mat34 = Eigen::Matrix<double, 3, 4>;
+
+// Signed dihedral angle (radians) of the hinge; optional gradient and Hessian.
+double dihedral_angle(const Mat34& X, Vec12* grad, Mat12* hess);
+
+// kappa from the rest hinge: (D / 2) |e|^2 / (A1 + A2) with rest edge length and triangle areas (mm, mm^2).
+double hinge_stiffness(double bending_stiffness, double rest_edge_length, double rest_area_sum);
+
+// kappa theta^2 with optional gradient and Hessian.
+double hinge_element(const Mat34& X, double kappa, Vec12* grad, Mat12* hess);
+
+}  // namespace inflatable::sheet

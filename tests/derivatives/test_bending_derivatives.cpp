@@ -1,0 +1,122 @@
+// Hinge bending element: dihedral angle against a direct construction, FD gradient and Hessian of the
+// angle and the energy (random, nearly flat and strongly folded hinges), rigid-motion invariance, and the
+// continuum limit on a cylinder.
+#include <Eigen/Geometry>
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <random>
+
+#include "../support/finite_difference.hpp"
+#include "inflatable/sheet/bending.hpp"
+
+using namespace inflatable;
+using namespace inflatable::sheet;
+using inflatable::testing::check_gradient;
+using inflatable::testing::check_hessian;
+using inflatable::testing::FdOptions;
+
+namespace {
+Mat34 unflat(const Eigen::VectorXd& x) { return Eigen::Map<const Mat34>(x.data()); }
+Eigen::VectorXd flat(const Mat34& X) { return Eigen::Map<const Vec12>(X.data()); }
+
+// Hinge with edge (0,0,0)-(1,0,0), wings at +y / -y rotated up by phi1 / phi2 about the edge.
+Mat34 folded(double phi1, double phi2, double s1 = 0.3, double s2 = 0.6) {
+  Mat34 X;
+  X.col(0) = Vec3(0, 0, 0);
+  X.col(1) = Vec3(1, 0, 0);
+  X.col(2) = Vec3(s1, std::cos(phi1), std::sin(phi1));
+  X.col(3) = Vec3(s2, -std::cos(phi2), std::sin(phi2));
+  return X;
+}
+}  // namespace
+
+TEST_CASE("dihedral angle matches the construction and is rigid-motion invariant", "[bending]") {
+  for (double p1 : {-1.0, -0.2, 0.0, 0.4, 1.3})
+    for (double p2 : {-0.7, 0.0, 0.5, 1.1}) {
+      const Mat34 X = folded(p1, p2);
+      // both wings up by phi: the sheet folds upward; theta = -(phi1 + phi2) with this orientation
+      CHECK(dihedral_angle(X, nullptr, nullptr) == Approx(-(p1 + p2)).margin(1e-13));
+      const Mat3 R = Eigen::AngleAxisd(0.7, Vec3(1, 2, 3).normalized()).toRotationMatrix();
+      const Mat34 Y = (R * X).colwise() + Vec3(4, -5, 6);
+      CHECK(dihedral_angle(Y, nullptr, nullptr) == Approx(-(p1 + p2)).margin(1e-12));
+      Vec12 g;
+      dihedral_angle(X, &g, nullptr);
+      Vec3 sum = Vec3::Zero(), torque = Vec3::Zero();
+      for (int k = 0; k < 4; ++k) {
+        sum += g.segment<3>(3 * k);
+        torque += X.col(k).cross(g.segment<3>(3 * k));
+      }
+      CHECK(sum.norm() < 1e-12);
+      CHECK(torque.norm() < 1e-12);
+    }
+}
+
+TEST_CASE("dihedral angle and hinge energy: FD gradient and Hessian", "[bending][derivatives]") {
+  std::mt19937 rng(21);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Mat34> cases = {folded(0.0, 0.0), folded(1e-4, -3e-4), folded(0.8, 0.9), folded(1.4, 1.45),
+                              folded(-0.3, 1.2, -0.4, 1.3)};
+  for (int t = 0; t < 8; ++t) {
+    Mat34 X = folded(u(rng), u(rng), 0.5 + 0.4 * u(rng), 0.5 + 0.4 * u(rng));
+    for (int i = 0; i < 12; ++i) X.data()[i] += 0.2 * u(rng);
+    cases.push_back(X);
+  }
+  for (const Mat34& X : cases) {
+    auto th = [&](const Eigen::VectorXd& x) { return dihedral_angle(unflat(x), nullptr, nullptr); };
+    auto thg = [&](const Eigen::VectorXd& x) {
+      Vec12 g;
+      dihedral_angle(unflat(x), &g, nullptr);
+      return Eigen::VectorXd(g);
+    };
+    Vec12 g;
+    Mat12 H;
+    dihedral_angle(X, &g, &H);
+    FdOptions opt;
+    opt.scale = 1.0;
+    opt.steps = {1e-3, 1e-4, 1e-5};
+    opt.label = "dihedral gradient";
+    check_gradient(th, flat(X), g, opt);
+    opt.label = "dihedral Hessian";
+    check_hessian(thg, flat(X), H, opt);
+
+    const double kappa = 0.37;
+    auto e = [&](const Eigen::VectorXd& x) { return hinge_element(unflat(x), kappa, nullptr, nullptr); };
+    auto eg = [&](const Eigen::VectorXd& x) {
+      Vec12 gg;
+      hinge_element(unflat(x), kappa, &gg, nullptr);
+      return Eigen::VectorXd(gg);
+    };
+    Vec12 ge;
+    Mat12 He;
+    hinge_element(X, kappa, &ge, &He);
+    const double theta = dihedral_angle(X, nullptr, nullptr);
+    if (std::abs(theta) > 1e-3) {
+      opt.label = "hinge energy gradient";
+      check_gradient(e, flat(X), ge, opt);
+    }
+    opt.label = "hinge energy Hessian";
+    check_hessian(eg, flat(X), He, opt);
+  }
+}
+
+TEST_CASE("hinge energy of a strip-meshed cylinder approaches (D/2) R^-2 per area", "[bending]") {
+  // Cylinder of radius R and length Lz meshed with n strips around; each strip a quad split in two.
+  const double R = 3.0, Lz = 2.0, D = 0.02;
+  for (int n : {32, 128}) {
+    const double w = 2 * R * std::sin(M_PI / n);  // chord (rest strip width)
+    auto pt = [&](int i, double z) { return Vec3(R * std::cos(2 * M_PI * i / n), R * std::sin(2 * M_PI * i / n), z); };
+    double E = 0;
+    for (int i = 0; i < n; ++i) {
+      // axial edge between strips i-1 and i: x0 = (i, 0), x1 = (i, Lz); wings at i+1 and i-1
+      Mat34 X;
+      X.col(0) = pt(i, 0);
+      X.col(1) = pt(i, Lz);
+      X.col(2) = pt(i - 1, Lz);
+      X.col(3) = pt(i + 1, 0);
+      const double kappa = hinge_stiffness(D, Lz, Lz * w);  // two triangles of area Lz w / 2
+      E += hinge_element(X, kappa, nullptr, nullptr);
+    }
+    const double continuum = 0.5 * D / (R * R) * (2 * M_PI * R * Lz);
+    CHECK(E == Approx(continuum).epsilon(n == 32 ? 0.01 : 1e-3));
+  }
+}
