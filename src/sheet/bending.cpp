@@ -71,4 +71,38 @@ double hinge_element(const Mat34& X, double kappa, Vec12* grad, Mat12* hess) {
   return kappa * theta * theta;
 }
 
+double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hess) {
+  static constexpr int top[4] = {0, 1, 2, 3}, bot[4] = {0, 1, 4, 5};
+  Mat34 XT, XB;
+  for (int k = 0; k < 4; ++k) {
+    XT.col(k) = X.col(top[k]);
+    XB.col(k) = X.col(bot[k]);
+  }
+  const bool deriv = grad || hess;
+  Vec12 gT, gB;
+  Mat12 HT, HB;
+  // Wrapped to [-pi, pi]: at a zero-width fusing curve between two round tubes each sheet folds by
+  // nearly pi, theta_top ~ pi and theta_bottom ~ -pi, and either may wrap across +-pi; their sum does not.
+  const double s = std::remainder(dihedral_angle(XT, deriv ? &gT : nullptr, hess ? &HT : nullptr) +
+                                      dihedral_angle(XB, deriv ? &gB : nullptr, hess ? &HB : nullptr),
+                                  2 * M_PI);
+  if (!deriv) return kappa * s * s;
+  Vec18 g = Vec18::Zero();
+  for (int k = 0; k < 4; ++k) {
+    g.segment<3>(3 * top[k]) += gT.segment<3>(3 * k);
+    g.segment<3>(3 * bot[k]) += gB.segment<3>(3 * k);
+  }
+  if (grad) *grad = 2 * kappa * s * g;
+  if (hess) {
+    Mat18 H = Mat18::Zero();
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) {
+        H.block<3, 3>(3 * top[a], 3 * top[b]) += HT.block<3, 3>(3 * a, 3 * b);
+        H.block<3, 3>(3 * bot[a], 3 * bot[b]) += HB.block<3, 3>(3 * a, 3 * b);
+      }
+    *hess = 2 * kappa * (g * g.transpose() + s * H);
+  }
+  return kappa * s * s;
+}
+
 }  // namespace inflatable::sheet

@@ -123,7 +123,7 @@ void InflatableSheet::build_topology() {
     }
   colours_ = colour_elements(elem_nodes_, 3, num_nodes_);
   build_hinges();
-  scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, 4}});
+  scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, kHingeNodes}});
 
   // Boundary loops from boundary edges (edges with one incident face), following face orientation.
   std::map<std::pair<int, int>, int> edge_count;
@@ -201,18 +201,13 @@ void InflatableSheet::build_hinges() {
     // Only where the film can fold freely: edges on fusing curves, wall edges and wall interiors (both
     // corners fused). Tube interiors are held by the pressure; hinges there would only add fill.
     if (!mesh_.fused[a] || !mesh_.fused[b]) continue;
-    for (int s = 0; s < 2; ++s) {
-      hinge_nodes_.push_back(node(s, a));
-      hinge_nodes_.push_back(node(s, b));
-      hinge_nodes_.push_back(node(s, c2));
-      hinge_nodes_.push_back(node(s, c3));
-    }
+    for (int n : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)}) hinge_nodes_.push_back(n);
   }
-  hinge_colours_ = colour_elements(hinge_nodes_, 4, num_nodes_);
+  hinge_colours_ = colour_elements(hinge_nodes_, kHingeNodes, num_nodes_);
 }
 
 void InflatableSheet::update_hinge_stiffness() {
-  hinge_kappa_.assign(hinge_nodes_.size() / 4, 0.0);
+  hinge_kappa_.assign(hinge_nodes_.size() / kHingeNodes, 0.0);
   if (hinge_kappa_.empty()) return;
   // Rest vertex of each hinge node: both sheets of a hinge share the rest geometry.
   std::vector<Index> vertex_of(static_cast<std::size_t>(num_nodes_));
@@ -222,7 +217,7 @@ void InflatableSheet::update_hinge_stiffness() {
   }
   const double D = physics_.bending_stiffness;
   for (std::size_t h = 0; h < hinge_kappa_.size(); ++h) {
-    const int* nd = &hinge_nodes_[4 * h];
+    const int* nd = &hinge_nodes_[kHingeNodes * h];
     const Vec2 p0 = mesh_.V.row(vertex_of[nd[0]]).transpose(), p1 = mesh_.V.row(vertex_of[nd[1]]).transpose();
     const Vec2 p2 = mesh_.V.row(vertex_of[nd[2]]).transpose(), p3 = mesh_.V.row(vertex_of[nd[3]]).transpose();
     auto area = [](const Vec2& u, const Vec2& v, const Vec2& w) {
@@ -306,10 +301,10 @@ Mat3 InflatableSheet::corners(const VecX& x, Index e) const {
   return X;
 }
 
-Mat34 InflatableSheet::hinge_corners(const VecX& x, Index h) const {
-  Mat34 X;
-  const int* nd = &hinge_nodes_[static_cast<std::size_t>(4 * h)];
-  for (int k = 0; k < 4; ++k) X.col(k) = x.segment<3>(3 * nd[k]);
+Mat36 InflatableSheet::hinge_corners(const VecX& x, Index h) const {
+  Mat36 X;
+  const int* nd = &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)];
+  for (int k = 0; k < kHingeNodes; ++k) X.col(k) = x.segment<3>(3 * nd[k]);
   return X;
 }
 
@@ -326,7 +321,7 @@ EnergyTerms InflatableSheet::energy(const VecX& x) const {
   });
   std::vector<CompensatedSum> ben(static_cast<std::size_t>(nt));
   parallel_for(static_cast<Index>(hinge_kappa_.size()), [&](Index h) {
-    ben[this_thread_index()].add(hinge_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, nullptr));
+    ben[this_thread_index()].add(crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, nullptr));
   });
   EnergyTerms terms;
   CompensatedSum sm, sp, sa, sb;
@@ -365,10 +360,10 @@ void InflatableSheet::gradient(const VecX& x, VecX& g) const {
   for (const auto& col : hinge_colours_) {
     parallel_for(static_cast<Index>(col.size()), [&](Index i) {
       const Index h = col[i];
-      Vec12 gh;
-      hinge_element(hinge_corners(x, h), hinge_kappa_[h], &gh, nullptr);
-      const int* nd = &hinge_nodes_[static_cast<std::size_t>(4 * h)];
-      for (int k = 0; k < 4; ++k) g.segment<3>(3 * nd[k]) += gh.segment<3>(3 * k);
+      Vec18 gh;
+      crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], &gh, nullptr);
+      const int* nd = &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)];
+      for (int k = 0; k < kHingeNodes; ++k) g.segment<3>(3 * nd[k]) += gh.segment<3>(3 * k);
     });
   }
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {
@@ -411,11 +406,11 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
   for (const auto& col : hinge_colours_) {
     parallel_for(static_cast<Index>(col.size()), [&](Index i) {
       const Index h = col[i];
-      Mat12 Hh;
-      hinge_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh);
+      Mat18 Hh;
+      crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh);
       if (project) project_psd(Hh);
       Hh *= scale;
-      scatter_.scatter<4>(1, h, Hh, &hinge_nodes_[static_cast<std::size_t>(4 * h)], values.data());
+      scatter_.scatter<kHingeNodes>(1, h, Hh, &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)], values.data());
     });
   }
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {

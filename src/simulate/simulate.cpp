@@ -25,7 +25,7 @@ const Json& default_config() {
       "tension_field": true,
       "wall_tension_field": false,
       "compression_stiffness": 1e-4,
-      "hinge_stabilization": 0.005,
+      "hinge_stabilization": 0.05,
       "film_bending": false,
       "relaxed_stiffness_eps": 1e-9
     },

@@ -120,3 +120,55 @@ TEST_CASE("hinge energy of a strip-meshed cylinder approaches (D/2) R^-2 per are
     CHECK(E == Approx(continuum).epsilon(n == 32 ? 0.01 : 1e-3));
   }
 }
+
+TEST_CASE("crease pair: zero for mirror-symmetric sheets, FD gradient and Hessian", "[bending][derivatives]") {
+  std::mt19937 rng(23);
+  std::uniform_real_distribution<double> u(-1, 1);
+  auto flat6 = [](const Mat36& X) { return Eigen::VectorXd(Eigen::Map<const Vec18>(X.data())); };
+  auto unflat6 = [](const Eigen::VectorXd& x) { return Mat36(Eigen::Map<const Mat36>(x.data())); };
+  for (int t = 0; t < 8; ++t) {
+    // Mirror-symmetric about z = 0: top wings up, bottom wings down by the same angles.
+    const double p1 = 0.3 + 0.5 * std::abs(u(rng)), p2 = 0.3 + 0.5 * std::abs(u(rng));
+    const Mat34 T = folded(p1, p2), B = folded(-p1, -p2);
+    Mat36 X;
+    X << T.col(0), T.col(1), T.col(2), T.col(3), B.col(2), B.col(3);
+    CHECK(crease_pair_element(X, 1.0, nullptr, nullptr) == Approx(0).margin(1e-24));
+    // A wall on one side (b2 = t2) with the bottom tube leaving symmetrically: also zero.
+    Mat36 W = X;
+    W.col(2) = Vec3(0.3, 1, 0);
+    W.col(4) = W.col(2);
+    CHECK(crease_pair_element(W, 1.0, nullptr, nullptr) == Approx(0).margin(1e-24));
+    // Zero-width fusing curve between round tubes: each sheet folds by nearly pi, and the top angle may
+    // wrap across +-pi while the bottom one does not; the energy must not jump.
+    {
+      Mat36 C;
+      const Mat34 Tn = folded(M_PI / 2 - 1e-3, M_PI / 2 + 2e-3), Bn = folded(-M_PI / 2 + 1e-3, -M_PI / 2 - 2e-3);
+      C << Tn.col(0), Tn.col(1), Tn.col(2), Tn.col(3), Bn.col(2), Bn.col(3);
+      CHECK(crease_pair_element(C, 1.0, nullptr, nullptr) == Approx(0).margin(1e-20));
+    }
+    // Tilted (both sheets rotated the same way about the edge): positive energy.
+    Mat36 Y = X;
+    Y.col(2) = folded(p1 + 0.2, p2).col(2);
+    Y.col(4) = folded(-p1 + 0.2, -p2).col(2);
+    CHECK(crease_pair_element(Y, 1.0, nullptr, nullptr) > 1e-3);
+    // FD on a random perturbation
+    Mat36 Z = Y;
+    for (int i = 0; i < 18; ++i) Z.data()[i] += 0.1 * u(rng);
+    const double kappa = 0.8;
+    auto e = [&](const Eigen::VectorXd& x) { return crease_pair_element(unflat6(x), kappa, nullptr, nullptr); };
+    auto eg = [&](const Eigen::VectorXd& x) {
+      Vec18 g;
+      crease_pair_element(unflat6(x), kappa, &g, nullptr);
+      return Eigen::VectorXd(g);
+    };
+    Vec18 g;
+    Mat18 H;
+    crease_pair_element(Z, kappa, &g, &H);
+    FdOptions opt;
+    opt.steps = {1e-3, 1e-4, 1e-5};
+    opt.label = "crease pair gradient";
+    check_gradient(e, flat6(Z), g, opt);
+    opt.label = "crease pair Hessian";
+    check_hessian(eg, flat6(Z), H, opt);
+  }
+}

@@ -20,7 +20,7 @@
 using namespace inflatable;
 
 
-TEST_CASE("a disk with radial channels inflates to the predicted cone", "[.physics][validation][cone]") {
+TEST_CASE("a disk with radial channels inflates to the predicted cone", "[physics][validation][cone]") {
   simulate::SimulateInput in;
   in.layout = sheet::read_layout_json(testing::sample("radial_disk/layout.json"));
   Json cfg = resolve_config(simulate::default_config(), Json::parse(R"({"newton": {"max_iterations": 4000}})"),

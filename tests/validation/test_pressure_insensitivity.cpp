@@ -8,7 +8,7 @@
 
 using namespace inflatable;
 
-TEST_CASE("doubling the pressure of a taut sheet hardly moves it", "[.physics][validation][pressure]") {
+TEST_CASE("doubling the pressure of a taut sheet hardly moves it", "[physics][validation][pressure]") {
   // Inflate at p, then double the pressure starting from that equilibrium (the physical experiment; a
   // fresh solve could land in another of the free sheet's equilibria).
   simulate::SimulateInput in;

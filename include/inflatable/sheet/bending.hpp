@@ -1,5 +1,6 @@
-// Discrete-shell bending of one hinge (two sheet triangles sharing an edge), used as a small,
-// physically scaled regularization of the membrane model (paper sec. 3.3 has none): a membrane has no
+// Discrete-shell bending of one hinge (two sheet triangles sharing an edge) and the crease pair built
+// from two hinges (below; the one InflatableSheet uses), a small, pressure-scaled regularization of the
+// membrane model (paper sec. 3.3 has none): a membrane has no
 // resistance to folding, so a free sheet has zero-energy hinge modes at the walls (a wall strip between
 // two round tubes can tilt or fold at no cost, and a row of channels can accordion). A film of bending
 // stiffness D resists those folds; at the walls the crease energies of the top and bottom sheets are
@@ -36,5 +37,16 @@ double hinge_stiffness(double bending_stiffness, double rest_edge_length, double
 
 // kappa theta^2 with optional gradient and Hessian.
 double hinge_element(const Mat34& X, double kappa, Vec12* grad, Mat12* hess);
+
+// Crease pair: one fused edge (x0, x1) seen by both sheets, with the opposite corners t2, t3 on the top
+// sheet and b2, b3 on the bottom sheet (columns x0, x1, t2, t3, b2, b3; a fused corner appears in both
+// places). energy = kappa (theta_top + theta_bottom)^2. It vanishes whenever the two sheets leave the
+// edge mirror-symmetrically, whatever the tubes' curvature, so it removes the fold (hinge) mode at walls
+// and fusing curves without stiffening the tubes; inside a wall (all corners fused) it is 4 kappa theta^2,
+// plain bending that keeps the wall flat.
+using Vec18 = Eigen::Matrix<double, 18, 1>;
+using Mat18 = Eigen::Matrix<double, 18, 18>;
+using Mat36 = Eigen::Matrix<double, 3, 6>;
+double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hess);
 
 }  // namespace inflatable::sheet

@@ -103,7 +103,8 @@ class InflatableSheet {
   void build_rest();
   void build_hinges();
   void update_hinge_stiffness();
-  Mat34 hinge_corners(const VecX& x, Index h) const;
+  static constexpr int kHingeNodes = 6;  // crease pair (bending.hpp): edge, top and bottom opposite corners
+  Mat36 hinge_corners(const VecX& x, Index h) const;
   Mat3 corners(const VecX& x, Index e) const;
 
   SheetMesh mesh_;
@@ -117,8 +118,8 @@ class InflatableSheet {
   std::vector<int> elem_nodes_;          // 2m x 3
   std::vector<RestTriangle> rest_;       // m (shared by both copies)
   std::vector<std::vector<Index>> colours_;  // element indices per colour (no shared node inside a colour)
-  // Bending hinges (only when physics.bending_stiffness > 0): per sheet and interior edge, 4 nodes
-  // (edge x0 x1, opposite corners x2 x3; bending.hpp) and the stiffness kappa.
+  // Crease pairs (only when physics.bending_stiffness > 0): per interior edge with both corners fused, 6
+  // nodes (edge x0 x1, top opposite corners, bottom opposite corners; bending.hpp) and the stiffness kappa.
   std::vector<int> hinge_nodes_;
   std::vector<double> hinge_kappa_;
   std::vector<std::vector<Index>> hinge_colours_;
