@@ -62,15 +62,6 @@ double hinge_stiffness(double bending_stiffness, double rest_edge_length, double
   return 0.5 * bending_stiffness * rest_edge_length * rest_edge_length / rest_area_sum;
 }
 
-double hinge_element(const Mat34& X, double kappa, Vec12* grad, Mat12* hess) {
-  Vec12 g;
-  Mat12 H;
-  const double theta = dihedral_angle(X, (grad || hess) ? &g : nullptr, hess ? &H : nullptr);
-  if (grad) *grad = 2 * kappa * theta * g;
-  if (hess) *hess = 2 * kappa * (g * g.transpose() + theta * H);
-  return kappa * theta * theta;
-}
-
 double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hess) {
   static constexpr int top[4] = {0, 1, 2, 3}, bot[4] = {0, 1, 4, 5};
   Mat34 XT, XB;

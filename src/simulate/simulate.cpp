@@ -39,8 +39,7 @@ const Json& default_config() {
     "boundary": { "mode": "free", "loops": [] },
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
-    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive",
-                "pressure_steps": [], "pressure_step_grad_tol": 1e-6 }
+    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive" }
   })");
   return d;
 }
@@ -72,8 +71,6 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the nondimensional gradient norm"},
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
       {"/newton/projection", T::String, 0, 0, false, {"adaptive", "always", "off"}, "per-element PSD projection of the membrane and bending Hessians: adaptive = projected until 15 positive-definite iterations in a row, then exact (back on after 5 indefinite ones)"},
-      {"/newton/pressure_steps", T::NumberArray, 1, 1e6, false, {}, "pressure continuation: solve first at these multiples of the pressure (each warm-starting the next), then at the pressure itself"},
-      {"/newton/pressure_step_grad_tol", T::Number, 0, 1, false, {}, "gradient tolerance of the continuation steps"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/max_backtracks", T::Integer, 1, 200, false, {}, "line-search halvings before the gradient-descent fallback"},
   };
@@ -327,44 +324,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
 
   Stopwatch tsol;
   VecX xs = problem.to_scaled(x);
-  {
-    // Pressure continuation: a higher pressure stretches the film more, so the sheet inflates in fewer,
-    // longer Newton steps; the taut shape hardly depends on the pressure, so each stage warm-starts the next.
-    std::vector<double> factors = cfg["newton"]["pressure_steps"].get<std::vector<double>>();
-    factors.push_back(1.0);
-    solve::NewtonReport total;
-    for (std::size_t i = 0; i < factors.size(); ++i) {
-      const bool last = i + 1 == factors.size();
-      sheet::SheetPhysics pf = ph;
-      pf.pressure = ph.pressure * factors[i];
-      sheet.set_physics(pf);
-      newton.options().grad_tol = last ? no.grad_tol : cfg["newton"]["pressure_step_grad_tol"].get<double>();
-      if (!last) spdlog::info("pressure continuation: stage {} of {} at {} MPa", i + 1, factors.size(), pf.pressure);
-      solve::NewtonReport r = newton.solve(xs, progress);
-      total.iterations += r.iterations;
-      total.factorizations += r.factorizations;
-      total.shifted_iterations += r.shifted_iterations;
-      total.backtracks += r.backtracks;
-      total.gd_steps += r.gd_steps;
-      total.t_energy += r.t_energy;
-      total.t_gradient += r.t_gradient;
-      total.t_hessian += r.t_hessian;
-      total.t_analyze += r.t_analyze;
-      total.t_factorize += r.t_factorize;
-      total.t_solve += r.t_solve;
-      total.t_total += r.t_total;
-      total.history.insert(total.history.end(), r.history.begin(), r.history.end());
-      total.status = r.status;
-      total.energy = r.energy;
-      total.grad_norm = r.grad_norm;
-      total.hessian_pd = r.hessian_pd;
-      total.last_tau = r.last_tau;
-      total.free_vars = r.free_vars;
-      total.factor_nnz = r.factor_nnz;
-      if (r.status != solve::NewtonStatus::Converged && r.status != solve::NewtonStatus::MaxIterations) break;
-    }
-    res.report = std::move(total);
-  }
+  res.report = newton.solve(xs, progress);
   res.t_solve = tsol.seconds();
   x = problem.from_scaled(xs);
   if (use_frame) apply_frame(sheet, x, frame, false);

@@ -51,7 +51,7 @@ TEST_CASE("dihedral angle matches the construction and is rigid-motion invariant
     }
 }
 
-TEST_CASE("dihedral angle and hinge energy: FD gradient and Hessian", "[bending][derivatives]") {
+TEST_CASE("dihedral angle: FD gradient and Hessian", "[bending][derivatives]") {
   std::mt19937 rng(21);
   std::uniform_real_distribution<double> u(-1, 1);
   std::vector<Mat34> cases = {folded(0.0, 0.0), folded(1e-4, -3e-4), folded(0.8, 0.9), folded(1.4, 1.45),
@@ -79,27 +79,10 @@ TEST_CASE("dihedral angle and hinge energy: FD gradient and Hessian", "[bending]
     opt.label = "dihedral Hessian";
     check_hessian(thg, flat(X), H, opt);
 
-    const double kappa = 0.37;
-    auto e = [&](const Eigen::VectorXd& x) { return hinge_element(unflat(x), kappa, nullptr, nullptr); };
-    auto eg = [&](const Eigen::VectorXd& x) {
-      Vec12 gg;
-      hinge_element(unflat(x), kappa, &gg, nullptr);
-      return Eigen::VectorXd(gg);
-    };
-    Vec12 ge;
-    Mat12 He;
-    hinge_element(X, kappa, &ge, &He);
-    const double theta = dihedral_angle(X, nullptr, nullptr);
-    if (std::abs(theta) > 1e-3) {
-      opt.label = "hinge energy gradient";
-      check_gradient(e, flat(X), ge, opt);
-    }
-    opt.label = "hinge energy Hessian";
-    check_hessian(eg, flat(X), He, opt);
   }
 }
 
-TEST_CASE("hinge energy of a strip-meshed cylinder approaches (D/2) R^-2 per area", "[bending]") {
+TEST_CASE("hinge stiffness: kappa theta^2 over a strip-meshed cylinder approaches (D/2) R^-2 per area", "[bending]") {
   // Cylinder of radius R and length Lz meshed with n strips around; each strip a quad split in two.
   const double R = 3.0, Lz = 2.0, D = 0.02;
   for (int n : {32, 128}) {
@@ -114,7 +97,8 @@ TEST_CASE("hinge energy of a strip-meshed cylinder approaches (D/2) R^-2 per are
       X.col(2) = pt(i - 1, Lz);
       X.col(3) = pt(i + 1, 0);
       const double kappa = hinge_stiffness(D, Lz, Lz * w);  // two triangles of area Lz w / 2
-      E += hinge_element(X, kappa, nullptr, nullptr);
+      const double theta = dihedral_angle(X, nullptr, nullptr);
+      E += kappa * theta * theta;
     }
     const double continuum = 0.5 * D / (R * R) * (2 * M_PI * R * Lz);
     CHECK(E == Approx(continuum).epsilon(n == 32 ? 0.01 : 1e-3));

@@ -11,14 +11,13 @@
 // T1 = (x0, x1, x2), x3 the opposite corner of T2 = (x1, x0, x3) (both counter-clockwise at rest, so the
 // normals n1 = (x1 - x0) x (x2 - x0) and n2 = (x3 - x0) x (x1 - x0) agree on a flat sheet).
 //   theta  = atan2(((n1 x n2) . e) / |e|, n1 . n2),  e = x1 - x0   (signed dihedral angle, 0 when flat)
-//   energy = kappa theta^2,   kappa = (D / 2) |e_rest|^2 / (A1_rest + A2_rest)
-// (for a strip-meshed cylinder of radius R this sums to the continuum (D / 2) R^-2 per area).
+//   kappa = (D / 2) |e_rest|^2 / (A1_rest + A2_rest)
+// (kappa theta^2 summed over a strip-meshed cylinder of radius R gives the continuum (D / 2) R^-2 per area).
 // Gradient of theta (closed form, invariant under rigid motions):
 //   g2 = -|e| n1 / |n1|^2,  g3 = -|e| n2 / |n2|^2,
 //   g0 = -(1 - t1) g2 - (1 - t2) g3,  g1 = -t1 g2 - t2 g3,
 //   t1 = (x2 - x0).e / |e|^2, t2 = (x3 - x0).e / |e|^2  (foot points of x2, x3 on the edge).
-// The Hessian of theta is the exact derivative of these expressions; energy Hessian
-// 2 kappa (g g^T + theta H_theta) (indefinite in general; Newton's shift handles it).
+// The Hessian of theta is the exact derivative of these expressions.
 // Ordering: (x0, x1, x2, x3), 3 components each. No heap allocation, no throw.
 #pragma once
 #include "inflatable/core/types.hpp"
@@ -35,15 +34,14 @@ double dihedral_angle(const Mat34& X, Vec12* grad, Mat12* hess);
 // kappa from the rest hinge: (D / 2) |e|^2 / (A1 + A2) with rest edge length and triangle areas (mm, mm^2).
 double hinge_stiffness(double bending_stiffness, double rest_edge_length, double rest_area_sum);
 
-// kappa theta^2 with optional gradient and Hessian.
-double hinge_element(const Mat34& X, double kappa, Vec12* grad, Mat12* hess);
-
 // Crease pair: one fused edge (x0, x1) seen by both sheets, with the opposite corners t2, t3 on the top
 // sheet and b2, b3 on the bottom sheet (columns x0, x1, t2, t3, b2, b3; a fused corner appears in both
 // places). energy = kappa (theta_top + theta_bottom)^2. It vanishes whenever the two sheets leave the
 // edge mirror-symmetrically, whatever the tubes' curvature, so it removes the fold (hinge) mode at walls
 // and fusing curves without stiffening the tubes; inside a wall (all corners fused) it is 4 kappa theta^2,
-// plain bending that keeps the wall flat.
+// plain bending that keeps the wall flat. Gradient 2 kappa s g, Hessian 2 kappa (g g^T + s H) with s the
+// angle sum, g and H the sums of the two dihedral derivatives (indefinite in general; Newton's shift or
+// the element projection handles it).
 using Vec18 = Eigen::Matrix<double, 18, 1>;
 using Mat18 = Eigen::Matrix<double, 18, 18>;
 using Mat36 = Eigen::Matrix<double, 3, 6>;
