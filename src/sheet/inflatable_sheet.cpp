@@ -12,46 +12,13 @@
 #include "inflatable/sheet/attraction.hpp"
 #include "inflatable/sheet/bending.hpp"
 #include "inflatable/sheet/pressure.hpp"
+#include "inflatable/solve/assembly.hpp"
 
 namespace inflatable::sheet {
 
-namespace {
-// Neumaier-compensated sum.
-struct CompensatedSum {
-  double sum = 0, c = 0;
-  void add(double v) {
-    const double t = sum + v;
-    if (std::abs(sum) >= std::abs(v))
-      c += (sum - t) + v;
-    else
-      c += (v - t) + sum;
-    sum = t;
-  }
-  double value() const { return sum + c; }
-};
-
-// Greedy element colouring: elements of one colour share no node, so they scatter without races.
-std::vector<std::vector<Index>> colour_elements(const std::vector<int>& nodes, int k, Index num_nodes) {
-  const Index ne = static_cast<Index>(nodes.size()) / k;
-  std::vector<std::uint64_t> used(static_cast<std::size_t>(num_nodes), 0);
-  std::vector<int> colour(static_cast<std::size_t>(ne), 0);
-  int ncol = 0;
-  for (Index e = 0; e < ne; ++e) {
-    const int* nd = &nodes[static_cast<std::size_t>(k * e)];
-    std::uint64_t mask = 0;
-    for (int a = 0; a < k; ++a) mask |= used[nd[a]];
-    int c = 0;
-    while (c < 64 && (mask >> c & 1u)) ++c;
-    if (c == 64) throw_internal("element colouring needs more than 64 colours (vertex of huge valence)");
-    colour[e] = c;
-    for (int a = 0; a < k; ++a) used[nd[a]] |= std::uint64_t(1) << c;
-    ncol = std::max(ncol, c + 1);
-  }
-  std::vector<std::vector<Index>> colours(static_cast<std::size_t>(ncol));
-  for (Index e = 0; e < ne; ++e) colours[colour[e]].push_back(e);
-  return colours;
-}
-}  // namespace
+using solve::colour_elements;
+using solve::CompensatedSum;
+using solve::project_psd;
 
 double channel_width_estimate(const SheetMesh& mesh) {
   // Outline of the channels: every edge of a tube face whose two corners are fused lies on a fusing curve,
@@ -373,15 +340,6 @@ void InflatableSheet::gradient(const VecX& x, VecX& g) const {
   }
 }
 
-namespace {
-template <int N>
-void project_psd(Eigen::Matrix<double, N, N>& H) {
-  Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, N, N>> es(H);
-  const auto& lam = es.eigenvalues();
-  if (lam[0] >= 0) return;
-  H = es.eigenvectors() * lam.cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
-}
-}  // namespace
 
 void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double scale, bool project) const {
   const Index m = mesh_.num_faces();

@@ -26,7 +26,10 @@ void symmetric_multiply(const SparsityPattern& p, const std::vector<double>& val
   }
 }
 
-void BlockScatter::build(Index num_nodes, const std::vector<Family>& families) {
+void BlockScatter::build(Index num_nodes, const std::vector<Family>& families, int dim) {
+  if (dim < 1) throw_internal("BlockScatter: block dimension must be positive");
+  dim_ = dim;
+  const int D = dim;
   // Block adjacency: for each block column nb, the sorted set of block rows na <= nb.
   std::vector<std::vector<int>> rows(static_cast<std::size_t>(num_nodes));
   for (Index v = 0; v < num_nodes; ++v) rows[v].push_back(static_cast<int>(v));  // diagonal always present
@@ -48,22 +51,22 @@ void BlockScatter::build(Index num_nodes, const std::vector<Family>& families) {
     r.erase(std::unique(r.begin(), r.end()), r.end());
   }
   // Scalar pattern.
-  pattern_.n = 3 * num_nodes;
+  pattern_.n = D * num_nodes;
   pattern_.col_ptr.assign(static_cast<std::size_t>(pattern_.n + 1), 0);
   for (Index nb = 0; nb < num_nodes; ++nb) {
     const Index off = static_cast<Index>(rows[nb].size()) - 1;  // off-diagonal blocks (diagonal always present)
-    for (int c = 0; c < 3; ++c) pattern_.col_ptr[3 * nb + c + 1] = 3 * off + c + 1;
+    for (int c = 0; c < D; ++c) pattern_.col_ptr[D * nb + c + 1] = D * off + c + 1;
   }
   for (Index j = 0; j < pattern_.n; ++j) pattern_.col_ptr[j + 1] += pattern_.col_ptr[j];
   pattern_.row_idx.resize(static_cast<std::size_t>(pattern_.col_ptr[pattern_.n]));
   for (Index nb = 0; nb < num_nodes; ++nb) {
-    for (int c = 0; c < 3; ++c) {
-      Index k = pattern_.col_ptr[3 * nb + c];
+    for (int c = 0; c < D; ++c) {
+      Index k = pattern_.col_ptr[D * nb + c];
       for (int na : rows[nb]) {
         if (na == nb) continue;
-        for (int r = 0; r < 3; ++r) pattern_.row_idx[k++] = 3 * Index(na) + r;
+        for (int r = 0; r < D; ++r) pattern_.row_idx[k++] = D * Index(na) + r;
       }
-      for (int r = 0; r <= c; ++r) pattern_.row_idx[k++] = 3 * nb + r;
+      for (int r = 0; r <= c; ++r) pattern_.row_idx[k++] = D * nb + r;
     }
   }
   // Element maps: offset of block row na inside block column nb.
@@ -79,7 +82,7 @@ void BlockScatter::build(Index num_nodes, const std::vector<Family>& families) {
           if (n[a] < 0 || n[b] < 0 || n[a] > n[b]) continue;
           const std::vector<int>& r = rows[n[b]];
           const Index pos = std::lower_bound(r.begin(), r.end(), n[a]) - r.begin();
-          rel[e * fam.k * fam.k + a * fam.k + b] = 3 * pos;  // diagonal block is last: pos = #off-diagonal
+          rel[e * fam.k * fam.k + a * fam.k + b] = D * pos;  // diagonal block is last: pos = #off-diagonal
         }
     }
     rel_.push_back(std::move(rel));

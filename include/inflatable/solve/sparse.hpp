@@ -20,13 +20,14 @@ struct SparsityPattern {
 // y = A x for the symmetric matrix whose upper triangle is (pattern, values).
 void symmetric_multiply(const SparsityPattern& p, const std::vector<double>& values, const VecX& x, VecX& y);
 
-// Assembly map for matrices made of 3x3 node blocks (node v owns scalar variables 3v, 3v+1, 3v+2).
+// Assembly map for matrices made of D x D node blocks (node v owns scalar variables D v ... D v + D - 1;
+// D = 3 for sheets in 3D, D = 2 for flattening in the plane).
 // build() takes the node lists of all elements (K nodes each, negative = node absent, e.g. a fixed
 // vertex) and constructs, once, the upper-triangular pattern coupling every pair of nodes that share an
 // element, plus a per-element map to the value positions, so scatter() never searches.
 // Within block column nb the off-diagonal blocks come first in increasing block row, the diagonal block
 // last; every off-diagonal block has 3 rows in each of the 3 scalar columns, so a block's offset inside a
-// column is the same for the 3 columns.
+// column is the same for the D columns.
 class BlockScatter {
  public:
   BlockScatter() = default;
@@ -35,25 +36,26 @@ class BlockScatter {
     const std::vector<int>* nodes;  // size = num_elements * k
     int k;
   };
-  void build(Index num_nodes, const std::vector<Family>& families);
+  void build(Index num_nodes, const std::vector<Family>& families, int dim = 3);
+  int dim() const { return dim_; }
   const SparsityPattern& pattern() const { return pattern_; }
 
-  // Scatter element `element` of family `family`: its dense (3K x 3K) Hessian, upper-triangular entries.
-
-  // Scatter an element's dense (3k x 3k) Hessian into `values` (only upper-triangular entries).
-  template <int K>
-  void scatter(int family, Index element, const Eigen::Matrix<double, 3 * K, 3 * K>& H, const int* nodes,
+  // Scatter element `element` of family `family`: its dense (D K x D K) Hessian into `values` (only the
+  // upper-triangular entries are read). D must equal the dim() given to build().
+  template <int K, int D = 3>
+  void scatter(int family, Index element, const Eigen::Matrix<double, D * K, D * K>& H, const int* nodes,
                double* values) const;
 
  private:
   SparsityPattern pattern_;
+  int dim_ = 3;
   // Per family, per element, per ordered slot pair (a, b): offset of the block's first row inside its
-  // scalar column 3 max(na, nb) relative to that column's start (-1 when a node is absent).
+  // scalar column D max(na, nb) relative to that column's start (-1 when a node is absent).
   std::vector<std::vector<Index>> rel_;
 };
 
-template <int K>
-void BlockScatter::scatter(int family, Index element, const Eigen::Matrix<double, 3 * K, 3 * K>& H,
+template <int K, int D>
+void BlockScatter::scatter(int family, Index element, const Eigen::Matrix<double, D * K, D * K>& H,
                            const int* nodes, double* values) const {
   const Index base = element * K * K;
   const std::vector<Index>& rel_f = rel_[family];
@@ -65,19 +67,19 @@ void BlockScatter::scatter(int family, Index element, const Eigen::Matrix<double
       if (na > nb) continue;  // the (b, a) pair stores this block
       const Index rel = rel_f[base + a * K + b];
       if (na < nb) {
-        for (int c = 0; c < 3; ++c) {
-          double* col = values + pattern_.col_ptr[3 * nb + c] + rel;
-          for (int r = 0; r < 3; ++r) col[r] += H(3 * a + r, 3 * b + c);
+        for (int c = 0; c < D; ++c) {
+          double* col = values + pattern_.col_ptr[D * nb + c] + rel;
+          for (int r = 0; r < D; ++r) col[r] += H(D * a + r, D * b + c);
         }
       } else {
         // Diagonal block (a == b, or two slots of one element on the same node): upper part only; the
         // pair (a, b), a != b, adds both H_ab and H_ba once.
         if (a > b) continue;
-        for (int c = 0; c < 3; ++c) {
-          double* col = values + pattern_.col_ptr[3 * nb + c] + rel;
+        for (int c = 0; c < D; ++c) {
+          double* col = values + pattern_.col_ptr[D * nb + c] + rel;
           for (int r = 0; r <= c; ++r) {
-            double v = H(3 * a + r, 3 * b + c);
-            if (a != b) v += H(3 * b + r, 3 * a + c);
+            double v = H(D * a + r, D * b + c);
+            if (a != b) v += H(D * b + r, D * a + c);
             col[r] += v;
           }
         }
