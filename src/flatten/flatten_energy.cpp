@@ -1,10 +1,12 @@
 #include "inflatable/flatten/flatten_energy.hpp"
 
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/parallel.hpp"
+#include "inflatable/geometry/shape_operator.hpp"
 #include "inflatable/solve/assembly.hpp"
 
 namespace inflatable::flatten {
@@ -19,16 +21,6 @@ using Mat8 = Eigen::Matrix<double, 8, 8>;
 using Vec12 = Eigen::Matrix<double, 12, 1>;
 using Mat12 = Eigen::Matrix<double, 12, 12>;
 
-Mat32 triangle_frame(const MatX3& V, const MatX3i& F, Index f) {
-  const Vec3 x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
-  const Vec3 e1 = (x1 - x0).normalized();
-  const Vec3 n = (x1 - x0).cross(x2 - x0).normalized();
-  Mat32 B;
-  B.col(0) = e1;
-  B.col(1) = n.cross(e1);
-  return B;
-}
-
 FlattenEnergy::FlattenEnergy(const MatX3& V, const MatX3i& F, std::vector<StencilPair> stencil,
                              std::vector<Mat2> shape_operators, double sigma_min, double sigma_max)
     : F_(F), num_vertices_(V.rows()), stencil_(std::move(stencil)), shape_(std::move(shape_operators)),
@@ -41,7 +33,7 @@ FlattenEnergy::FlattenEnergy(const MatX3& V, const MatX3i& F, std::vector<Stenci
   area_.resize(static_cast<std::size_t>(m));
   total_area_ = 0;
   for (Index f = 0; f < m; ++f) {
-    const Mat32 B = triangle_frame(V, F, f);
+    const Mat32 B = geometry::triangle_frame(V, F, f);
     const Vec3 x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
     Mat2 Dm;
     Dm.col(0) = B.transpose() * (x1 - x0);
@@ -151,6 +143,8 @@ struct PairLocal {
   Mat8 h = Mat8::Zero();
 };
 
+// want 2: exact Hessian; want 3: Gauss-Newton Hessian (PSD by construction: the stretch term as
+// ws l (s0_i - s0_j)^2 / 2 and the direction term as (wp l / 8) |d_i - d_j|^2, residual curvature dropped).
 PairLocal pair_terms(const geometry::Svd2Derivatives& a, const geometry::Svd2Derivatives& b, double l, double ws,
                      double wp, int want) {
   PairLocal r;
@@ -161,8 +155,8 @@ PairLocal pair_terms(const geometry::Svd2Derivatives& a, const geometry::Svd2Der
       Vec8 gd;
       gd << a.s0.g, -b.s0.g;
       r.g += ws * l * delta * gd;
-      if (want >= 2) {
-        r.h += ws * l * gd * gd.transpose();
+      if (want >= 2) r.h += ws * l * gd * gd.transpose();
+      if (want == 2) {
         r.h.topLeftCorner<4, 4>() += ws * l * delta * a.s0.h;
         r.h.bottomRightCorner<4, 4>() -= ws * l * delta * b.s0.h;
       }
@@ -180,7 +174,12 @@ PairLocal pair_terms(const geometry::Svd2Derivatives& a, const geometry::Svd2Der
       }
       r.g.head<4>() -= c * ga;
       r.g.tail<4>() -= c * gb;
-      if (want >= 2) {
+      if (want == 3) {
+        // 1 - d_i . d_j = |d_i - d_j|^2 / 2 for unit d: Gauss-Newton c (Jd_i, -Jd_j)^T (Jd_i, -Jd_j).
+        Eigen::Matrix<double, 2, 8> Jd;
+        for (int k = 0; k < 2; ++k) Jd.row(k) << a.dir_u[k].g.transpose(), -b.dir_u[k].g.transpose();
+        r.h += c * Jd.transpose() * Jd;
+      } else if (want == 2) {
         Mat4 haa = Mat4::Zero(), hbb = Mat4::Zero(), hab = Mat4::Zero();
         for (int k = 0; k < 2; ++k) {
           haa += b.dir_u[k].v * a.dir_u[k].h;
@@ -269,9 +268,11 @@ void FlattenEnergy::hessian(std::vector<double>& values, bool project) {
       const Index f = col[i];
       const FaceLocal r = face_terms(svd_[f], area_[f], total_area_, sigma_min_, sigma_max_,
                                      shape_.empty() ? nullptr : &shape_[f], weights_.bending, 2);
+      // Projection in J-space (4x4): H = L^T H_J L is PSD whenever H_J is, at a fraction of the cost.
+      Mat4 HJ = r.h;
+      if (project) solve::project_psd(HJ);
       const Eigen::Matrix<double, 4, 6> L = jac_map(f);
-      Mat6 H = L.transpose() * r.h * L;
-      if (project) solve::project_psd(H);
+      const Mat6 H = L.transpose() * HJ * L;
       scatter_.scatter<3, 2>(0, f, H, &face_nodes_[3 * f], values.data());
     });
   }
@@ -279,12 +280,13 @@ void FlattenEnergy::hessian(std::vector<double>& values, bool project) {
     parallel_for(static_cast<Index>(col.size()), [&](Index i) {
       const Index p = col[i];
       const StencilPair& sp = stencil_[p];
-      const PairLocal r = pair_terms(svd_[sp.i], svd_[sp.j], sp.w, weights_.stretch, weights_.direction, 2);
+      // Projected: the Gauss-Newton Hessian of the pair (PSD, and far cheaper than an 8x8 eigensolve).
+      const PairLocal r = pair_terms(svd_[sp.i], svd_[sp.j], sp.w, weights_.stretch, weights_.direction, project ? 3 : 2);
+      const Mat8& HJ = r.h;
       Eigen::Matrix<double, 8, 12> L = Eigen::Matrix<double, 8, 12>::Zero();
       L.topLeftCorner<4, 6>() = jac_map(sp.i);
       L.bottomRightCorner<4, 6>() = jac_map(sp.j);
-      Mat12 H = L.transpose() * r.h * L;
-      if (project) solve::project_psd(H);
+      const Mat12 H = L.transpose() * HJ * L;
       scatter_.scatter<6, 2>(1, p, H, &pair_nodes_[6 * p], values.data());
     });
   }

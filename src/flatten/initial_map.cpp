@@ -2,6 +2,7 @@
 
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseCore>
+#include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 
@@ -9,6 +10,7 @@
 #include "inflatable/core/log.hpp"
 #include "inflatable/core/parallel.hpp"
 #include "inflatable/flatten/flatten_energy.hpp"
+#include "inflatable/geometry/shape_operator.hpp"
 #include "inflatable/geometry/svd2.hpp"
 
 namespace inflatable::flatten {
@@ -26,7 +28,7 @@ struct FaceGeom {
 std::vector<FaceGeom> face_geometry(const MatX3& V, const MatX3i& F) {
   std::vector<FaceGeom> g(static_cast<std::size_t>(F.rows()));
   for (Index f = 0; f < F.rows(); ++f) {
-    const Mat32 B = triangle_frame(V, F, f);
+    const Mat32 B = geometry::triangle_frame(V, F, f);
     const Vec3 x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
     Mat2 Dm;
     Dm.col(0) = B.transpose() * (x1 - x0);

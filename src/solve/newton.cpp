@@ -21,7 +21,9 @@ std::string to_string(NewtonStatus s) {
 }
 
 NewtonSolver::NewtonSolver(Problem& problem, NewtonOptions options)
-    : problem_(problem), options_(options), cholmod_(options.ordering), beta_(options.beta) {}
+    : problem_(problem), options_(options), cholmod_(options.ordering), beta_(options.beta) {
+  cholmod_.set_blas_threads(options.blas_threads);
+}
 
 NewtonSolver::~NewtonSolver() = default;
 

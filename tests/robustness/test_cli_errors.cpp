@@ -9,40 +9,18 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include "../support/cli_run.hpp"
+
 namespace fs = std::filesystem;
 
 namespace {
-struct Run {
-  int code;
-  std::string err;
-};
+using inflatable::testing::count_lines;
+using Run = inflatable::testing::CliRun;
 
-fs::path scratch() {
-  static fs::path dir = [] {
-    fs::path d = fs::temp_directory_path() / ("inflatable_cli_" + std::to_string(::getpid()));
-    fs::create_directories(d);
-    return d;
-  }();
-  return dir;
-}
-
+fs::path scratch() { return inflatable::testing::scratch_dir("inflatable_cli"); }
 void write(const fs::path& p, const std::string& s) { std::ofstream(p) << s; }
-
-Run run(const std::string& args) {
-  const fs::path errf = scratch() / "stderr.txt";
-  const std::string cmd = std::string(INFLATABLE_EXE) + " " + args + " > /dev/null 2> " + errf.string();
-  const int st = std::system(cmd.c_str());
-  std::ifstream in(errf);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, ss.str()};
-}
-
-int lines(const std::string& s) {
-  int n = 0;
-  for (char c : s) n += c == '\n';
-  return n;
-}
+Run run(const std::string& args) { return inflatable::testing::run_cli(args); }
+int lines(const std::string& s) { return count_lines(s); }
 
 // A valid little layout: a 20 x 20 mm square with one straight wall strip; tweak pieces per test.
 std::string square_curves(const std::string& extra = "") {

@@ -8,6 +8,7 @@ namespace inflatable::cli {
 
 using Action = std::function<int()>;
 
+Action register_flatten(CLI::App& app);
 Action register_simulate(CLI::App& app);
 
 }  // namespace inflatable::cli

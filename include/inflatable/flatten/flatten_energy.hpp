@@ -14,25 +14,25 @@
 // the target (the fit is area-normalized, the others are Dirichlet-type or dimensionless), so the energy
 // can be evaluated in any length unit.
 //
-// Triangle frame (must match the shape operator's): B = [e1 e2], e1 = (x1 - x0)/|x1 - x0|,
+// Triangle frame (geometry::triangle_frame, the shape operator's): B = [e1 e2], e1 = (x1 - x0)/|x1 - x0|,
 // e2 = n x e1, n the unit normal of (x1 - x0) x (x2 - x0).
 // Variables: x = [u_0 v_0 u_1 v_1 ...] (2 per vertex). Hessians are assembled into one upper-triangular
-// pattern over all variables (2x2 vertex blocks), triangle blocks (6x6) and stencil blocks (12x12)
-// optionally projected to PSD.
+// pattern over all variables (2x2 vertex blocks). With projection the assembled matrix is PSD: each face's
+// Hessian is projected to PSD in the space of its Jacobian (4x4) before the linear map to uv, and each
+// stencil pair uses its Gauss-Newton Hessian (the regularizers are sums of squared differences; the
+// residual-curvature terms are dropped), which is PSD by construction and needs no eigensolve.
 #pragma once
 #include <vector>
 
 #include "inflatable/core/types.hpp"
+#include "inflatable/geometry/dual_laplacian.hpp"
 #include "inflatable/geometry/svd2.hpp"
 #include "inflatable/solve/newton.hpp"
 #include "inflatable/solve/sparse.hpp"
 
 namespace inflatable::flatten {
 
-struct StencilPair {
-  int i = 0, j = 0;  // primal face indices
-  double w = 0;      // weight l_ij >= 0
-};
+using geometry::StencilPair;  // (i, j) primal faces, w = l_ij >= 0
 
 struct FlattenWeights {
   double stretch = 0;    // w_sigma
@@ -44,9 +44,6 @@ struct FlattenTerms {
   double fit = 0, stretch = 0, direction = 0, bending = 0;  // weighted contributions
   double total() const { return fit + stretch + direction + bending; }
 };
-
-// Per-face triangle frame B (3x2, orthonormal columns) as described above.
-Mat32 triangle_frame(const MatX3& V, const MatX3i& F, Index f);
 
 class FlattenEnergy {
  public:

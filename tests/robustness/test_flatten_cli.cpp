@@ -1,0 +1,55 @@
+// flatten: bad targets and configs through the real program — one line naming the file and the rule, the
+// documented exit code, and no output directory.
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+
+#include "../support/cli_run.hpp"
+#include "../support/sample_paths.hpp"
+
+namespace fs = std::filesystem;
+using inflatable::testing::count_lines;
+using inflatable::testing::run_cli;
+
+namespace {
+void expect_flatten_failure(const std::string& args, int code, const std::string& needle) {
+  const fs::path out = inflatable::testing::scratch_dir("inflatable_flatten_cli") / "out";
+  fs::remove_all(out);
+  const auto r = run_cli("-q flatten " + args + " --out " + out.string());
+  INFO("args: " << args << "\nstderr: " << r.err);
+  CHECK(r.code == code);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.find(needle) != std::string::npos);
+  CHECK_FALSE(fs::exists(out));
+}
+}  // namespace
+
+TEST_CASE("flatten rejects bad targets with one line, an exit code and no output", "[robustness][cli][flatten]") {
+  const fs::path d = inflatable::testing::scratch_dir("inflatable_flatten_cli");
+  auto file = [&](const char* name, const std::string& text) {
+    std::ofstream((d / name).string()) << text;
+    return (d / name).string();
+  };
+  SECTION("missing file") { expect_flatten_failure((d / "nope.obj").string(), 3, "nope.obj: cannot open file"); }
+  SECTION("unknown format") { expect_flatten_failure(file("t.xyz", "1 2 3\n"), 3, "t.xyz"); }
+  SECTION("closed surface") {
+    const std::string tet = file("tet.obj", "v 0 0 0\nv 100 0 0\nv 0 100 0\nv 0 0 100\nf 1 3 2\nf 1 2 4\nf 2 3 4\nf 1 4 3\n");
+    expect_flatten_failure(tet, 3, "cut it open first");
+  }
+  SECTION("NaN coordinate") {
+    expect_flatten_failure(file("nan.obj", "v 0 0 0\nv 1 0 nan\nv 0 1 0\nf 1 2 3\n"), 3, "nan.obj: line 2");
+  }
+  SECTION("target too small for the channel spacing") {
+    expect_flatten_failure(inflatable::testing::shared_data("lilium.obj"), 3, "--size-mm");
+  }
+  SECTION("unknown config key") {
+    const std::string cfg = file("bad.json", R"({"channels": {"spacing": 20}})");
+    expect_flatten_failure(inflatable::testing::shared_data("lilium.obj") + " --size-mm 300 --config " + cfg, 4,
+                           "/channels/spacing");
+  }
+  SECTION("inconsistent channel geometry") {
+    const std::string cfg = file("seam.json", R"({"channels": {"min_seam_mm": 6}})");
+    expect_flatten_failure(inflatable::testing::shared_data("lilium.obj") + " --size-mm 300 --config " + cfg, 4,
+                           "exceeds wall_fraction_max");
+  }
+}
