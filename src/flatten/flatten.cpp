@@ -67,7 +67,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "BLAS threads inside the CHOLMOD factorization (0 = OpenMP default)"},
       {"/report/range_margin", T::Number, 0, 1, false, {}, "feasibility: sigma_0 counts as in range within this margin"},
-      {"/report/sigma1_tolerance", T::Number, 0, 1, false, {}, "feasibility: |sigma_1 - 1| counts as fitted below this"},
+      {"/report/sigma1_tolerance", T::Number, 0, 1, false, {}, "feasibility: abs(sigma_1 - 1) counts as fitted below this"},
   };
   return r;
 }

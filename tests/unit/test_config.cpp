@@ -3,6 +3,7 @@
 #include <fstream>
 
 #include "inflatable/core/error.hpp"
+#include "inflatable/flatten/flatten.hpp"
 #include "inflatable/simulate/simulate.hpp"
 
 using namespace inflatable;
@@ -10,6 +11,11 @@ using namespace inflatable;
 TEST_CASE("configs/defaults.json lists exactly the built-in simulate defaults", "[config]") {
   const Json file = read_json_file(std::string(INFLATABLE_SOURCE_DIR) + "/configs/defaults.json");
   CHECK(file == simulate::default_config());
+}
+
+TEST_CASE("configs/flatten_defaults.json lists exactly the built-in flatten defaults", "[config]") {
+  const Json file = read_json_file(std::string(INFLATABLE_SOURCE_DIR) + "/configs/flatten_defaults.json");
+  CHECK(file == flatten::default_config());
 }
 
 TEST_CASE("config problems are reported together with their JSON paths", "[config]") {
