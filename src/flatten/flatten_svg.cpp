@@ -17,19 +17,17 @@ std::string rgb(double r, double g, double b) {
   return buf;
 }
 
-// Blue (far below) -> light blue (at sigma_min) | green -> yellow inside | orange (at sigma_max) -> red.
+// Continuous ramp over [sigma_min - span/2, sigma_max + span/2] (span = sigma_max - sigma_min): dark blue,
+// cyan at sigma_min, green in the middle, yellow at sigma_max, red; clamped beyond.
 std::string colour(double s, const StretchRange& r) {
   const double span = std::max(r.sigma_max - r.sigma_min, 1e-6);
-  if (s < r.sigma_min) {
-    const double t = std::clamp((r.sigma_min - s) / span, 0.0, 1.0);
-    return rgb(0.55 * (1 - t), 0.75 * (1 - t) + 0.2 * t, 1.0 - 0.3 * t);
-  }
-  if (s > r.sigma_max) {
-    const double t = std::clamp((s - r.sigma_max) / span, 0.0, 1.0);
-    return rgb(1.0 - 0.3 * t, 0.55 * (1 - t), 0.1 * (1 - t));
-  }
-  const double t = (s - r.sigma_min) / span;
-  return rgb(0.2 + 0.75 * t, 0.65 + 0.25 * t, 0.3 - 0.2 * t);
+  const double t = std::clamp((s - (r.sigma_min - 0.5 * span)) / (2.0 * span), 0.0, 1.0);
+  static const double stops[5][3] = {{0.05, 0.15, 0.6}, {0.2, 0.8, 0.95}, {0.25, 0.7, 0.2}, {0.95, 0.85, 0.1}, {0.75, 0.05, 0.05}};
+  const double x = 4.0 * t;
+  const int k = std::min(3, static_cast<int>(x));
+  const double u = x - k;
+  return rgb(stops[k][0] + u * (stops[k + 1][0] - stops[k][0]), stops[k][1] + u * (stops[k + 1][1] - stops[k][1]),
+             stops[k][2] + u * (stops[k + 1][2] - stops[k][2]));
 }
 
 }  // namespace
@@ -82,20 +80,20 @@ void write_flatten_svg(std::ostream& out, const MatX2& uv, const MatX3i& F, cons
     out << buf;
   }
   out << "</g>\n";
-  // Colour bar: from sigma_min - span to sigma_max + span.
+  // Colour bar: from sigma_min - span/2 to sigma_max + span/2, the range bounds marked at 1/4 and 3/4.
   const double span = range.sigma_max - range.sigma_min;
   const double bx = margin, by = H - margin - bar_h, bw = W - 2 * margin;
   const int steps = 60;
   out << "<g id=\"colour_bar\">\n";
   for (int k = 0; k < steps; ++k) {
-    const double s = range.sigma_min - span + (k + 0.5) / steps * 3 * span;
+    const double s = range.sigma_min - 0.5 * span + (k + 0.5) / steps * 2 * span;
     std::snprintf(buf, sizeof buf, "<rect x=\"%.3f\" y=\"%.3f\" width=\"%.3f\" height=\"%.3f\" fill=\"%s\"/>\n",
                   bx + k * bw / steps, by, bw / steps + 0.01, 0.5 * bar_h, colour(s, range).c_str());
     out << buf;
   }
   const double fs = 0.3 * bar_h;
   for (int k = 0; k < 2; ++k) {
-    const double xk = bx + (k + 1) * bw / 3.0;
+    const double xk = bx + (k == 0 ? 0.25 : 0.75) * bw;
     std::snprintf(buf, sizeof buf,
                   "<line x1=\"%.3f\" y1=\"%.3f\" x2=\"%.3f\" y2=\"%.3f\" stroke=\"#000\" stroke-width=\"%.3f\"/>"
                   "<text x=\"%.3f\" y=\"%.3f\" font-size=\"%.3f\" text-anchor=\"middle\" font-family=\"sans-serif\">"

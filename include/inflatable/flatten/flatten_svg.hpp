@@ -1,6 +1,7 @@
-// flatten.svg: the flat map 1:1 in mm, faces coloured by sigma_0 (blue below the admissible range, a
-// green-yellow ramp inside it, red above), short black strokes along the channel direction on a grid of
-// half the channel spacing, and a colour bar with the range marked. Opens in any browser or Inkscape.
+// flatten.svg: the flat map 1:1 in mm, faces coloured by sigma_0 on a continuous ramp (blue below the
+// admissible range, cyan at sigma_min, green inside, yellow at sigma_max, red above), short black strokes
+// along the channel direction on a grid of half the channel spacing, and a colour bar with the range
+// marked. Opens in any browser or Inkscape.
 #pragma once
 #include <ostream>
 
