@@ -40,6 +40,7 @@ Json newton_json(const solve::NewtonReport& r) {
           {"energy", r.energy},
           {"grad_norm", r.grad_norm},
           {"hessian_positive_definite", r.hessian_pd},
+          {"converged_on", r.status == solve::NewtonStatus::Converged ? (r.converged_on_energy ? "energy" : "gradient") : ""},
           {"shifted_iterations", r.shifted_iterations},
           {"factorizations", r.factorizations},
           {"backtracks", r.backtracks},

@@ -36,7 +36,8 @@ const Json& default_config() {
       "direction": [8.9e-6, 8.9e-7, 8.9e-8, 8.9e-9, 8.9e-9],
       "bending":   [7.42e-4, 3.71e-4, 1.85e-4, 9.27e-5, 4.64e-5]
     },
-    "newton": { "max_iterations": 2000, "grad_tol": 1e-9, "projection": "adaptive", "beta": 1e-4, "blas_threads": 1, "ordering": "metis" },
+    "newton": { "max_iterations": 2000, "grad_tol": 1e-9, "projection": "adaptive", "beta": 1e-4, "blas_threads": 1, "ordering": "metis",
+                "energy_rtol": 1e-4, "energy_window": 10 },
     "report": { "range_margin": 0.01, "sigma1_tolerance": 0.01 }
   })");
   return d;
@@ -64,6 +65,8 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the gradient norm (target scaled to unit area)"},
       {"/newton/projection", T::String, 0, 0, false, {"adaptive", "always", "off"}, "per-element PSD projection of the local Hessians"},
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
+      {"/newton/energy_rtol", T::Number, 0, 1, false, {}, "a round also converges (with a positive-definite Hessian) when the energy fell by less than this x E per iteration over the last energy_window iterations; 0 = gradient test only"},
+      {"/newton/energy_window", T::Integer, 1, 1e6, false, {}, "iterations over which energy_rtol is measured"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "BLAS threads inside the CHOLMOD factorization (0 = OpenMP default)"},
       {"/report/range_margin", T::Number, 0, 1, false, {}, "feasibility: sigma_0 counts as in range within this margin"},
@@ -220,6 +223,8 @@ solve::NewtonOptions newton_options(const Json& cfg) {
   no.grad_tol = cfg["newton"]["grad_tol"].get<double>();
   no.beta = cfg["newton"]["beta"].get<double>();
   no.blas_threads = cfg["newton"]["blas_threads"].get<int>();
+  no.energy_rtol = cfg["newton"]["energy_rtol"].get<double>();
+  no.energy_window = cfg["newton"]["energy_window"].get<int>();
   const std::string o = cfg["newton"]["ordering"].get<std::string>();
   no.ordering = o == "amd"      ? solve::CholmodSolver::Ordering::Amd
                 : o == "nesdis" ? solve::CholmodSolver::Ordering::Nesdis

@@ -102,7 +102,9 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     rep.t_total = total.seconds();
     return rep;
   }
+  std::vector<double> iterate_energy;
   for (int it = 0;; ++it) {
+    iterate_energy.push_back(E);
     Stopwatch tg;
     problem_.gradient(g);
     rep.t_gradient += tg.seconds();
@@ -167,6 +169,13 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     }
     if (gnorm <= options_.grad_tol && rep.hessian_pd) {
       rep.status = NewtonStatus::Converged;
+      break;
+    }
+    const int w = options_.energy_window;
+    if (options_.energy_rtol > 0 && rep.hessian_pd && w > 0 && it >= w &&
+        iterate_energy[it - w] - E <= options_.energy_rtol * w * std::abs(E)) {
+      rep.status = NewtonStatus::Converged;
+      rep.converged_on_energy = true;
       break;
     }
     if (it >= options_.max_iterations) {

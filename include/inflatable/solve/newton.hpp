@@ -7,8 +7,8 @@
 // the shift to the Hessian's magnitude (largest absolute diagonal entry). The step is accepted by Armijo
 // backtracking (c1, halving); when backtracking fails, a few gradient-descent steps (same length as the
 // Newton step) are tried before the solve stops with LineSearchFailed.
-// Convergence requires ||g_free|| <= grad_tol AND a positive-definite (unshifted) Hessian at the final
-// iterate; the factorization kept afterwards is the one at the returned iterate (for adjoint solves).
+// Convergence requires ||g_free|| <= grad_tol (or, when enabled, an energy that stalled: energy_rtol) AND a
+// positive-definite (unshifted) Hessian at the final iterate; the factorization kept afterwards is the one at the returned iterate (for adjoint solves).
 // The solver never prints-and-continues: every way out is a NewtonStatus the caller must handle.
 #pragma once
 #include <functional>
@@ -50,6 +50,11 @@ struct NewtonOptions {
   // digits, i.e. only near-zero modes such as wrinkled film or slack walls are shifted).
   double pd_tolerance = 1e-9;
   double tau_max = 1e80;
+  // Optional second convergence test for energies with flat valleys (flattening): with a positive-definite
+  // Hessian, stop when the energy decreased by less than energy_rtol x |E| per iteration on average over
+  // the last energy_window iterations. 0 = off (gradient test only).
+  double energy_rtol = 0;
+  int energy_window = 10;
   double armijo_c1 = 1e-2;
   int max_backtracks = 25;
   int gd_fallback_steps = 3;
@@ -76,6 +81,7 @@ struct NewtonReport {
   int iterations = 0;
   double energy = 0, grad_norm = 0;
   bool hessian_pd = false;     // last factorization needed no shift
+  bool converged_on_energy = false;  // Converged by the energy_rtol test (not by grad_tol)
   int shifted_iterations = 0;  // iterations that needed tau > 0
   int factorizations = 0;      // numeric factorizations (including failed attempts)
   int backtracks = 0, gd_steps = 0;

@@ -1,0 +1,85 @@
+// The generic Newton solver on small closed-form problems: quadratic convergence on a quadratic, the
+// optional energy-stall test of flat valleys, and fixed variables.
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "inflatable/solve/newton.hpp"
+
+using namespace inflatable;
+using namespace inflatable::solve;
+
+namespace {
+// E(x) = offset + sum_i a_i (x_i - 1)^p with a diagonal Hessian (p = 2 or 4).
+class SeparablePower : public Problem {
+ public:
+  SeparablePower(int n, int p, double offset) : n_(n), p_(p), offset_(offset) {
+    pat_.n = n;
+    for (int i = 0; i <= n; ++i) pat_.col_ptr.push_back(i);
+    for (int i = 0; i < n; ++i) pat_.row_idx.push_back(i);
+  }
+  Index num_vars() const override { return n_; }
+  void set_vars(const VecX& x) override { x_ = x; }
+  double energy() override {
+    double e = offset_;
+    for (int i = 0; i < n_; ++i) e += (1.0 + i) * std::pow(x_[i] - 1.0, p_);
+    return e;
+  }
+  void gradient(VecX& g) override {
+    g.resize(n_);
+    for (int i = 0; i < n_; ++i) g[i] = (1.0 + i) * p_ * std::pow(x_[i] - 1.0, p_ - 1);
+  }
+  const SparsityPattern& hessian_pattern() override { return pat_; }
+  void hessian(std::vector<double>& v) override {
+    v.assign(static_cast<std::size_t>(n_), 0.0);
+    for (int i = 0; i < n_; ++i) v[i] = (1.0 + i) * p_ * (p_ - 1) * std::pow(x_[i] - 1.0, p_ - 2);
+  }
+  std::vector<Index> fixed_vars() const override { return fixed; }
+  std::vector<Index> fixed;
+
+ private:
+  int n_, p_;
+  double offset_;
+  VecX x_;
+  SparsityPattern pat_;
+};
+}  // namespace
+
+TEST_CASE("Newton solves a quadratic in one step and keeps fixed variables", "[solve][unit]") {
+  SeparablePower q(3, 2, 0.0);
+  q.fixed = {1};
+  NewtonOptions o;
+  o.grad_tol = 1e-12;
+  NewtonSolver s(q, o);
+  VecX x(3);
+  x << 5.0, -2.0, 0.0;
+  const NewtonReport r = s.solve(x);
+  CHECK(r.status == NewtonStatus::Converged);
+  CHECK(r.iterations == 1);
+  CHECK(r.hessian_pd);
+  CHECK_FALSE(r.converged_on_energy);
+  CHECK(x[0] == Approx(1.0));
+  CHECK(x[1] == -2.0);
+  CHECK(x[2] == Approx(1.0));
+}
+
+TEST_CASE("Newton's energy-stall test stops a flat valley early, and only when enabled", "[solve][unit]") {
+  // Quartic: Newton contracts x - 1 by 2/3 per step, so |g| <= 1e-12 takes ~70 iterations while the energy
+  // (offset 1) stops changing in relative terms after a handful.
+  VecX x0(3);
+  x0 << 2.0, 0.0, 3.0;
+  SeparablePower a(3, 4, 1.0), b(3, 4, 1.0);
+  NewtonOptions o;
+  o.grad_tol = 1e-12;
+  o.max_iterations = 500;
+  VecX xa = x0, xb = x0;
+  const NewtonReport ra = NewtonSolver(a, o).solve(xa);
+  o.energy_rtol = 1e-4;
+  const NewtonReport rb = NewtonSolver(b, o).solve(xb);
+  CHECK(ra.status == NewtonStatus::Converged);
+  CHECK_FALSE(ra.converged_on_energy);
+  CHECK(rb.status == NewtonStatus::Converged);
+  CHECK(rb.converged_on_energy);
+  CHECK(rb.iterations >= o.energy_window);
+  CHECK(rb.iterations < ra.iterations / 2);
+  CHECK(rb.energy - 1.0 < 1e-3);  // the stall is real: the energy is within 1e-3 of its minimum
+}
