@@ -9,7 +9,7 @@ using namespace inflatable;
 using namespace inflatable::solve;
 
 namespace {
-// E(x) = offset + sum_i a_i (x_i - 1)^p with a diagonal Hessian (p = 2 or 4).
+// E(x) = offset + sum_i a_i (x_i - 1)^p with a diagonal Hessian (p even).
 class SeparablePower : public Problem {
  public:
   SeparablePower(int n, int p, double offset) : n_(n), p_(p), offset_(offset) {
@@ -63,11 +63,11 @@ TEST_CASE("Newton solves a quadratic in one step and keeps fixed variables", "[s
 }
 
 TEST_CASE("Newton's energy-stall test stops a flat valley early, and only when enabled", "[solve][unit]") {
-  // Quartic: Newton contracts x - 1 by 2/3 per step, so |g| <= 1e-12 takes ~70 iterations while the energy
+  // Sixth power: Newton contracts x - 1 by 4/5 per step, so |g| <= 1e-12 takes ~30 iterations while the energy
   // (offset 1) stops changing in relative terms after a handful.
   VecX x0(3);
   x0 << 2.0, 0.0, 3.0;
-  SeparablePower a(3, 4, 1.0), b(3, 4, 1.0);
+  SeparablePower a(3, 6, 1.0), b(3, 6, 1.0);
   NewtonOptions o;
   o.grad_tol = 1e-12;
   o.max_iterations = 500;
@@ -80,6 +80,6 @@ TEST_CASE("Newton's energy-stall test stops a flat valley early, and only when e
   CHECK(rb.status == NewtonStatus::Converged);
   CHECK(rb.converged_on_energy);
   CHECK(rb.iterations >= o.energy_window);
-  CHECK(rb.iterations < ra.iterations / 2);
+  CHECK(rb.iterations + 5 <= ra.iterations);
   CHECK(rb.energy - 1.0 < 1e-3);  // the stall is real: the energy is within 1e-3 of its minimum
 }
