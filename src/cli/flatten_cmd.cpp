@@ -64,6 +64,7 @@ int run(const FlattenArgs& a) {
   if (a.subdivide >= 0) user["target"]["subdivide"] = a.subdivide;
   const Json cfg = resolve_config(flatten::default_config(), user, flatten::config_rules(),
                                   a.config.empty() ? std::string("built-in defaults") : a.config);
+  flatten::check_config(cfg, a.config.empty() ? std::string("built-in defaults") : a.config);
   if (a.print_config) {
     std::cout << cfg.dump(2) << "\n";
     return 0;

@@ -3,8 +3,6 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
-#include <map>
-#include <numeric>
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/log.hpp"
@@ -75,20 +73,30 @@ const std::vector<ConfigRule>& config_rules() {
   return r;
 }
 
+void check_config(const Json& cfg, const std::string& source) {
+  const auto n = [&](const char* key) { return cfg["schedule"][key].size(); };
+  if (n("stretch") != n("direction") || n("stretch") != n("bending") || n("stretch") == 0)
+    throw_config(source + ": /schedule: stretch, direction and bending need the same, non-zero number of rounds (" +
+                 std::to_string(n("stretch")) + ", " + std::to_string(n("direction")) + ", " +
+                 std::to_string(n("bending")) + ")");
+  ChannelGeometry g;
+  g.spacing_mm = cfg["channels"]["spacing_mm"].get<double>();
+  g.min_seam_mm = cfg["channels"]["min_seam_mm"].get<double>();
+  g.wall_fraction_min = cfg["channels"]["wall_fraction_min"].get<double>();
+  g.wall_fraction_max = cfg["channels"]["wall_fraction_max"].get<double>();
+  stretch_range(g, source);
+}
+
 void face_fields(const MatX3& V, const MatX3i& F, const MatX2& uv, VecX& sigma0, VecX& sigma1, VecX& angle) {
   const Index m = F.rows();
   sigma0.resize(m);
   sigma1.resize(m);
   angle.resize(m);
   for (Index f = 0; f < m; ++f) {
-    const Mat32 B = geometry::triangle_frame(V, F, f);
-    const Vec3 x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
-    Mat2 Dm, Ds;
-    Dm.col(0) = B.transpose() * (x1 - x0);
-    Dm.col(1) = B.transpose() * (x2 - x0);
-    Ds.col(0) = (uv.row(F(f, 1)) - uv.row(F(f, 0))).transpose();
-    Ds.col(1) = (uv.row(F(f, 2)) - uv.row(F(f, 0))).transpose();
-    const geometry::Svd2 s = geometry::svd2(Ds * Dm.inverse());
+    const Mat32 G = barycentric_gradients(V, F, f);
+    Mat2 J = Mat2::Zero();
+    for (int k = 0; k < 3; ++k) J += uv.row(F(f, k)).transpose() * G.row(k);
+    const geometry::Svd2 s = geometry::svd2(J);
     sigma0[f] = s.s0;
     sigma1[f] = s.s1;
     double a = std::atan2(s.u1.y(), s.u1.x());  // channel direction: the unstretched one
@@ -278,6 +286,7 @@ FlattenResult run_flatten(const MatX3& V_in, const MatX3i& F_in, const std::stri
   res.channels.min_seam_mm = cfg["channels"]["min_seam_mm"].get<double>();
   res.channels.wall_fraction_min = cfg["channels"]["wall_fraction_min"].get<double>();
   res.channels.wall_fraction_max = cfg["channels"]["wall_fraction_max"].get<double>();
+  check_config(cfg, "flatten config");
   res.range = stretch_range(res.channels, "flatten config");
   const double min_across = cfg["channels"]["min_spacings_across"].get<double>();
   if (largest_mm < min_across * res.channels.spacing_mm) {
@@ -291,9 +300,6 @@ FlattenResult run_flatten(const MatX3& V_in, const MatX3i& F_in, const std::stri
   }
   const auto w_st = schedule_list(cfg, "stretch"), w_dir = schedule_list(cfg, "direction"),
              w_bend = schedule_list(cfg, "bending");
-  if (w_st.size() != w_dir.size() || w_st.size() != w_bend.size() || w_st.empty())
-    throw_config("flatten config: /schedule: stretch, direction and bending need the same, non-zero number of rounds (" +
-                 std::to_string(w_st.size()) + ", " + std::to_string(w_dir.size()) + ", " + std::to_string(w_bend.size()) + ")");
   std::vector<FlattenWeights> schedule;
   for (std::size_t r = 0; r < w_st.size(); ++r) schedule.push_back({w_st[r], w_dir[r], w_bend[r]});
   // --- mesh levels: the input, then each Loop subdivision --------------------------------------------------

@@ -21,6 +21,20 @@ using Mat8 = Eigen::Matrix<double, 8, 8>;
 using Vec12 = Eigen::Matrix<double, 12, 1>;
 using Mat12 = Eigen::Matrix<double, 12, 12>;
 
+Mat32 barycentric_gradients(const MatX3& V, const MatX3i& F, Index f, double* area) {
+  const Mat32 B = geometry::triangle_frame(V, F, f);
+  const Vec3 x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
+  Mat2 Dm;
+  Dm.col(0) = B.transpose() * (x1 - x0);
+  Dm.col(1) = B.transpose() * (x2 - x0);
+  const double det = Dm.determinant();
+  if (!(std::abs(det) > 0) || !std::isfinite(det)) throw_internal("flatten: degenerate face " + std::to_string(f));
+  if (area != nullptr) *area = 0.5 * std::abs(det);
+  Mat32 S;
+  S << -1, -1, 1, 0, 0, 1;
+  return S * Dm.inverse();
+}
+
 FlattenEnergy::FlattenEnergy(const MatX3& V, const MatX3i& F, std::vector<StencilPair> stencil,
                              std::vector<Mat2> shape_operators, double sigma_min, double sigma_max)
     : F_(F), num_vertices_(V.rows()), stencil_(std::move(stencil)), shape_(std::move(shape_operators)),
@@ -28,23 +42,11 @@ FlattenEnergy::FlattenEnergy(const MatX3& V, const MatX3i& F, std::vector<Stenci
   const Index m = F.rows();
   if (!shape_.empty() && static_cast<Index>(shape_.size()) != m)
     throw_internal("FlattenEnergy: one shape operator per face expected");
-  dm_inv_.resize(static_cast<std::size_t>(m));
   grad_.resize(static_cast<std::size_t>(m));
   area_.resize(static_cast<std::size_t>(m));
   total_area_ = 0;
   for (Index f = 0; f < m; ++f) {
-    const Mat32 B = geometry::triangle_frame(V, F, f);
-    const Vec3 x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
-    Mat2 Dm;
-    Dm.col(0) = B.transpose() * (x1 - x0);
-    Dm.col(1) = B.transpose() * (x2 - x0);
-    const double det = Dm.determinant();
-    if (!(std::abs(det) > 0) || !std::isfinite(det)) throw_internal("FlattenEnergy: degenerate face " + std::to_string(f));
-    dm_inv_[f] = Dm.inverse();
-    Eigen::Matrix<double, 3, 2> S;
-    S << -1, -1, 1, 0, 0, 1;
-    grad_[f] = S * dm_inv_[f];
-    area_[f] = 0.5 * std::abs(det);
+    grad_[f] = barycentric_gradients(V, F, f, &area_[f]);
     total_area_ += area_[f];
   }
   for (const StencilPair& p : stencil_)
@@ -62,11 +64,6 @@ FlattenEnergy::FlattenEnergy(const MatX3& V, const MatX3i& F, std::vector<Stenci
   pair_colours_ = solve::colour_elements(pair_nodes_, 6, num_vertices_);
   scatter_.build(num_vertices_, {{&face_nodes_, 3}, {&pair_nodes_, 6}}, 2);
   x_ = VecX::Zero(2 * num_vertices_);
-}
-
-void FlattenEnergy::set_range(double sigma_min, double sigma_max) {
-  sigma_min_ = sigma_min;
-  sigma_max_ = sigma_max;
 }
 
 void FlattenEnergy::set_vars(const VecX& x) {

@@ -10,7 +10,6 @@
 #include "inflatable/core/log.hpp"
 #include "inflatable/core/parallel.hpp"
 #include "inflatable/flatten/flatten_energy.hpp"
-#include "inflatable/geometry/shape_operator.hpp"
 #include "inflatable/geometry/svd2.hpp"
 
 namespace inflatable::flatten {
@@ -27,17 +26,7 @@ struct FaceGeom {
 
 std::vector<FaceGeom> face_geometry(const MatX3& V, const MatX3i& F) {
   std::vector<FaceGeom> g(static_cast<std::size_t>(F.rows()));
-  for (Index f = 0; f < F.rows(); ++f) {
-    const Mat32 B = geometry::triangle_frame(V, F, f);
-    const Vec3 x0 = V.row(F(f, 0)), x1 = V.row(F(f, 1)), x2 = V.row(F(f, 2));
-    Mat2 Dm;
-    Dm.col(0) = B.transpose() * (x1 - x0);
-    Dm.col(1) = B.transpose() * (x2 - x0);
-    Eigen::Matrix<double, 3, 2> S;
-    S << -1, -1, 1, 0, 0, 1;
-    g[f].G = S * Dm.inverse();
-    g[f].area = 0.5 * std::abs(Dm.determinant());
-  }
+  for (Index f = 0; f < F.rows(); ++f) g[f].G = barycentric_gradients(V, F, f, &g[f].area);
   return g;
 }
 
@@ -139,7 +128,15 @@ LocalGlobalReport local_global(const MatX3& V, const MatX3i& F, MatX2& uv, doubl
   K.setFromTriplets(trip.begin(), trip.end());
   Eigen::SimplicialLLT<SpMat> chol(K);
   if (chol.info() != Eigen::Success) throw Error(ErrorKind::Solver, "local-global: the Laplacian is singular");
-  // Coupling of the held vertex 0 to the others (moves to the right-hand side).
+  // Coupling of the held vertex 0 to the others (moves to the right-hand side; constant).
+  Eigen::MatrixX2d rhs_held = Eigen::MatrixX2d::Zero(n - 1, 2);
+  const Eigen::RowVector2d held = uv.row(0);
+  for (Index f = 0; f < m; ++f) {
+    const Eigen::Matrix3d Kf = geom[f].area * geom[f].G * geom[f].G.transpose();
+    for (int a = 0; a < 3; ++a)
+      for (int c = 0; c < 3; ++c)
+        if (F(f, a) != 0 && F(f, c) == 0) rhs_held.row(F(f, a) - 1) -= Kf(a, c) * held;
+  }
   std::vector<Mat2> target(static_cast<std::size_t>(m));
   LocalGlobalReport rep;
   double prev = -1;
@@ -164,19 +161,11 @@ LocalGlobalReport local_global(const MatX3& V, const MatX3i& F, MatX2& uv, doubl
     if (it > 0 && tolerance > 0 && rep.relative_change < tolerance) break;
     prev = energy;
     // Global step.
-    Eigen::MatrixX2d rhs = Eigen::MatrixX2d::Zero(n - 1, 2);
-    const Vec2 held = uv.row(0).transpose();
+    Eigen::MatrixX2d rhs = rhs_held;  // rhs_r = sum_T A G M_r^T - coupling to the held vertex
     for (Index f = 0; f < m; ++f) {
-      // rhs_r += A G M_r^T - (coupling to vertex 0) A G G^T (u_0)_r.
       const Eigen::Matrix<double, 3, 2> b = geom[f].area * geom[f].G * target[f].transpose();
-      const Eigen::Matrix3d Kf = geom[f].area * geom[f].G * geom[f].G.transpose();
-      for (int a = 0; a < 3; ++a) {
-        if (F(f, a) == 0) continue;
-        Eigen::RowVector2d row = b.row(a);
-        for (int c = 0; c < 3; ++c)
-          if (F(f, c) == 0) row -= Kf(a, c) * held.transpose();
-        rhs.row(F(f, a) - 1) += row;
-      }
+      for (int a = 0; a < 3; ++a)
+        if (F(f, a) != 0) rhs.row(F(f, a) - 1) += b.row(a);
     }
     const Eigen::MatrixX2d sol = chol.solve(rhs);
     uv.bottomRows(n - 1) = sol;

@@ -50,6 +50,11 @@ TEST_CASE("flatten rejects bad targets with one line, an exit code and no output
   SECTION("inconsistent channel geometry") {
     const std::string cfg = file("seam.json", R"({"channels": {"min_seam_mm": 6}})");
     expect_flatten_failure(inflatable::testing::shared_data("lilium.obj") + " --size-mm 300 --config " + cfg, 4,
-                           "exceeds wall_fraction_max");
+                           "seam.json: /channels: the smallest wall fraction");
+  }
+  SECTION("schedule lists of different lengths") {
+    const std::string cfg = file("sched.json", R"({"schedule": {"stretch": [1e-4, 1e-5]}})");
+    expect_flatten_failure(inflatable::testing::shared_data("lilium.obj") + " --size-mm 300 --config " + cfg, 4,
+                           "sched.json: /schedule: stretch, direction and bending need the same");
   }
 }

@@ -35,7 +35,6 @@ struct Feasibility {
   double max_abs_sigma1_dev = 0;
   double mean_direction_change_deg = 0; // mean angle between the channel directions of edge-adjacent faces
   int interior_singularities = 0;       // interior vertices around which the direction field turns
-  int boundary_singularities = 0;       // (not counted: boundary vertices have no closed loop)
   int inverted_faces = 0;
   double s0_min = 0, s0_max = 0, s0_mean = 0;
 };
@@ -68,6 +67,10 @@ using FlattenProgress = std::function<void(const std::string& phase, int round, 
 // round is recorded in its report (the stage goes on with the next round from the last iterate).
 FlattenResult run_flatten(const MatX3& V, const MatX3i& F, const std::string& source, const Json& config,
                           const FlattenProgress& progress = {});
+
+// Consistency checks a rule table cannot express (schedule lists of equal length, channel geometry that
+// leaves a wall-fraction range); throws Error(Config) starting with `source` (the config file's name).
+void check_config(const Json& cfg, const std::string& source);
 
 // Evaluate the fields and the feasibility of a map (used by run_flatten and the tests).
 void face_fields(const MatX3& V, const MatX3i& F, const MatX2& uv, VecX& sigma0, VecX& sigma1, VecX& angle);

@@ -45,6 +45,11 @@ struct FlattenTerms {
   double total() const { return fit + stretch + direction + bending; }
 };
 
+// Gradients of the barycentric coordinates of face f in its triangle frame (rows = corners, 3x2), so the
+// Jacobian of a map with corner values uv_k is J = sum_k uv_k G.row(k); `area` (if given) receives the
+// face area. Throws Error(Internal) for a degenerate face (validate the target first).
+Mat32 barycentric_gradients(const MatX3& V, const MatX3i& F, Index f, double* area = nullptr);
+
 class FlattenEnergy {
  public:
   // shape_operators: one symmetric 2x2 per face in the triangle frame (empty = flat target, no bending).
@@ -54,14 +59,11 @@ class FlattenEnergy {
 
   void set_weights(const FlattenWeights& w) { weights_ = w; }
   const FlattenWeights& weights() const { return weights_; }
-  void set_range(double sigma_min, double sigma_max);
 
   Index num_vars() const { return 2 * num_vertices_; }
   Index num_vertices() const { return num_vertices_; }
   Index num_faces() const { return static_cast<Index>(F_.rows()); }
   double total_area() const { return total_area_; }
-  const std::vector<double>& face_areas() const { return area_; }
-  const std::vector<StencilPair>& stencil() const { return stencil_; }
 
   void set_vars(const VecX& x);
   FlattenTerms terms();
@@ -79,7 +81,6 @@ class FlattenEnergy {
 
   MatX3i F_;
   Index num_vertices_ = 0;
-  std::vector<Mat2> dm_inv_;  // inverse of the rest edge matrix in the triangle frame
   std::vector<Mat32> grad_;   // G: rows = gradients of the barycentric coordinates in the frame
   std::vector<double> area_;
   double total_area_ = 0;
