@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.fallthrough();
   cli::Action flatten = cli::register_flatten(app);
+  cli::Action trace = cli::register_trace(app);
   cli::Action simulate = cli::register_simulate(app);
   try {
     app.parse(argc, argv);
@@ -36,6 +37,7 @@ int main(int argc, char** argv) {
   try {
     setup_logging(log_level, quiet);
     if (app.got_subcommand("flatten")) return flatten();
+    if (app.got_subcommand("trace")) return trace();
     if (app.got_subcommand("simulate")) return simulate();
     return static_cast<int>(ErrorKind::Usage);
   } catch (const Error& e) {

@@ -24,8 +24,17 @@ namespace {
 
 struct SimulateArgs {
   std::string layout, config, out, fused_points, hole_points, initial, targets;
-  bool print_config = false;
+  bool print_config = false, flat_start = false;
 };
+
+bool is_trace_file(const std::string& path) {
+  try {
+    const Json j = read_json_file(path, false);
+    return j.is_object() && j.value("stage", std::string()) == "trace";
+  } catch (const Error&) {
+    return false;
+  }
+}
 
 std::string lower_ext(const std::string& p) {
   std::string e = fs::path(p).extension().string();
@@ -52,18 +61,6 @@ MatX3 read_positions(const std::string& path, Index expected, const std::string&
   MatX3 P(n, 3);
   for (Index v = 0; v < n; ++v) P.row(v) = obj.vertices[v].transpose();
   return P;
-}
-
-void write_obj_positions(std::ostream& o, const MatX3& P, const sheet::SheetMesh& m, const std::string& header) {
-  o << "# " << header << "\n# units: mm\n" << std::setprecision(17);
-  for (Index v = 0; v < P.rows(); ++v) o << "v " << P(v, 0) << ' ' << P(v, 1) << ' ' << P(v, 2) << '\n';
-  for (int pass = 0; pass < 2; ++pass) {
-    o << (pass == 0 ? "g wall\n" : "g tube\n");
-    for (Index f = 0; f < m.num_faces(); ++f) {
-      if (m.is_wall_face(f) != (pass == 0)) continue;
-      o << "f " << m.F(f, 0) + 1 << ' ' << m.F(f, 1) + 1 << ' ' << m.F(f, 2) + 1 << '\n';
-    }
-  }
 }
 
 // Area-weighted average of a per-face value at the vertices (the PLY keeps the sheet's own face order).
@@ -107,6 +104,23 @@ int run(const SimulateArgs& a) {
     } else {
       in.layout = sheet::read_curve_drawing(a.layout, a.fused_points, a.hole_points);
     }
+  } else if (ext == ".json" && is_trace_file(a.layout)) {
+    // A trace stage file: its sheet mesh, started from the sheet lifted onto the target.
+    if (!a.fused_points.empty() || !a.hole_points.empty())
+      throw Error(ErrorKind::Usage, a.layout + ": a trace file carries its own sheet; drop --fused-points/--hole-points");
+    const Json tj = read_json_file(a.layout, false);
+    const fs::path dir = fs::path(a.layout).parent_path();
+    std::string sheet_name = "sheet.obj", lifted_name = "lifted.obj";
+    if (tj.contains("outputs") && tj["outputs"].is_object()) {
+      sheet_name = tj["outputs"].value("sheet", sheet_name);
+      lifted_name = tj["outputs"].value("lifted", lifted_name);
+    }
+    in.mesh = sheet::read_sheet_obj((dir / sheet_name).string());
+    in.has_mesh = true;
+    if (a.initial.empty() && !a.flat_start) {
+      in.initial_positions = read_positions((dir / lifted_name).string(), in.mesh.num_vertices(), "lifted sheet");
+      in.has_initial = true;
+    }
   } else if (ext == ".json") {
     if (!a.fused_points.empty() || !a.hole_points.empty())
       throw Error(ErrorKind::Usage, a.layout + ": a layout JSON carries its own seeds; drop --fused-points/--hole-points");
@@ -119,6 +133,7 @@ int run(const SimulateArgs& a) {
     throw Error(ErrorKind::Usage, "--initial needs a sheet mesh input (sheet.obj), whose vertices it lists");
   if (!a.targets.empty() && !in.has_mesh)
     throw Error(ErrorKind::Usage, "--attraction-targets needs a sheet mesh input (sheet.obj), whose vertices it lists");
+  if (a.flat_start && !a.initial.empty()) throw Error(ErrorKind::Usage, "--flat-start and --initial exclude each other");
   if (in.has_mesh && !a.initial.empty()) {
     in.initial_positions = read_positions(a.initial, in.mesh.num_vertices(), "initial positions");
     in.has_initial = true;
@@ -161,8 +176,8 @@ int run(const SimulateArgs& a) {
   const std::string p_bot = (fs::path(out_dir) / "deployed_bottom.obj").string();
   const std::string p_ply = (fs::path(out_dir) / "deployed.ply").string();
   sheet::write_sheet_obj(r.mesh, tx.open(p_sheet));
-  write_obj_positions(tx.open(p_top), top, r.mesh, "inflatable deployed top sheet (same vertices and faces as sheet.obj)");
-  write_obj_positions(tx.open(p_bot), bot, r.mesh, "inflatable deployed bottom sheet (same vertices and faces as sheet.obj)");
+  sheet::write_sheet_positions_obj(top, r.mesh, "inflatable deployed top sheet (same vertices and faces as sheet.obj)", tx.open(p_top));
+  sheet::write_sheet_positions_obj(bot, r.mesh, "inflatable deployed bottom sheet (same vertices and faces as sheet.obj)", tx.open(p_bot));
   {
     const Index n = r.mesh.num_vertices(), m = r.mesh.num_faces();
     MatX3 V(2 * n, 3);
@@ -280,7 +295,8 @@ Action register_simulate(CLI::App& app) {
   auto args = std::make_shared<SimulateArgs>();
   CLI::App* sub = app.add_subcommand("simulate", "inflate a layout and write its equilibrium shape");
   sub->add_option("LAYOUT", args->layout,
-                  "curve drawing (.obj polylines), layout (.json) or sheet mesh (.obj with groups wall/tube)")
+                  "curve drawing (.obj polylines), layout (.json), sheet mesh (.obj with groups wall/tube) or trace.json "
+                  "(its sheet, started on the target)")
       ->required(false);
   sub->add_option("--config", args->config, "config JSON (see README: simulate config)");
   sub->add_option("--out", args->out, "output directory (default: <LAYOUT stem>_simulate)");
@@ -289,6 +305,7 @@ Action register_simulate(CLI::App& app) {
   sub->add_option("--initial", args->initial, "sheet mesh input: OBJ with the start position of every sheet vertex");
   sub->add_option("--attraction-targets", args->targets,
                   "sheet mesh input: OBJ with the attraction target of every sheet vertex (wall vertices are attracted)");
+  sub->add_flag("--flat-start", args->flat_start, "trace.json input: start from the flat sheet instead of the lifted one");
   sub->add_flag("--print-config", args->print_config, "print the fully resolved config (defaults + --config) and exit");
   return [args]() {
     if (args->layout.empty() && !args->print_config)

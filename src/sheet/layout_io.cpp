@@ -462,6 +462,22 @@ SheetMesh read_sheet_obj(const std::string& path) {
   return m;
 }
 
+void write_sheet_positions_obj(const MatX3& P, const SheetMesh& m, const std::string& header, std::ostream& out) {
+  out << "# " << header << "\n# units: mm\n";
+  char buf[160];
+  for (Index v = 0; v < P.rows(); ++v) {
+    std::snprintf(buf, sizeof buf, "v %.17g %.17g %.17g\n", P(v, 0), P(v, 1), P(v, 2));
+    out << buf;
+  }
+  for (const bool wall : {true, false}) {
+    out << (wall ? "g wall\n" : "g tube\n");
+    for (Index f = 0; f < m.num_faces(); ++f) {
+      if (m.is_wall_face(f) != wall) continue;
+      out << "f " << m.F(f, 0) + 1 << ' ' << m.F(f, 1) + 1 << ' ' << m.F(f, 2) + 1 << "\n";
+    }
+  }
+}
+
 void write_sheet_obj(const SheetMesh& m, std::ostream& out) {
   const Index nv = m.num_vertices(), nf = m.num_faces();
   char buf[128];

@@ -12,6 +12,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <string>
 #include <unordered_map>
@@ -406,6 +407,110 @@ Kind kind_of(const std::vector<Region>& regions, const FaceH& f) { return region
 
 }  // namespace
 
+namespace {
+
+// Inserts every layout polyline as constraints (box: their bounding box).
+void insert_layout(CDT& cdt, const Layout& layout, Eigen::AlignedBox2d& box) {
+  std::vector<Point> pts;
+  std::vector<std::pair<std::size_t, std::size_t>> cons;
+  for (const Curve& c : all_curves(layout)) {
+    const auto& p = c.pl->points;
+    const std::size_t base = pts.size();
+    for (const Vec2& q : p) {
+      pts.emplace_back(q.x(), q.y());
+      box.extend(q);
+    }
+    const std::size_t n = p.size();
+    const std::size_t m = c.pl->closed ? n : n - 1;
+    for (std::size_t i = 0; i < m; ++i) {
+      if (p[i] != p[(i + 1) % n]) cons.emplace_back(base + i, base + (i + 1) % n);
+    }
+  }
+  cdt.insert_constraints(pts.begin(), pts.end(), cons.begin(), cons.end());
+}
+
+struct PointHash {
+  std::size_t operator()(const std::pair<double, double>& p) const {
+    return std::hash<double>()(p.first) * 1000003u ^ std::hash<double>()(p.second);
+  }
+};
+
+}  // namespace
+
+LayoutSegmentation segment_layout(const Layout& layout) {
+  validate_layout(layout);
+  CDT cdt;
+  Eigen::AlignedBox2d box;
+  insert_layout(cdt, layout, box);
+  Layout unseeded = layout;
+  unseeded.fused_seeds.clear();
+  unseeded.hole_seeds.clear();
+  unseeded.tube_seeds.clear();
+  const std::vector<Region> regions = classify_regions(cdt, unseeded, false);
+  // Boundary edges: both endpoints consecutive points of one boundary loop.
+  std::unordered_map<std::pair<double, double>, std::vector<std::pair<int, int>>, PointHash> where;
+  for (std::size_t b = 0; b < layout.boundary.size(); ++b) {
+    const auto& pts = layout.boundary[b].points;
+    for (std::size_t i = 0; i < pts.size(); ++i) where[{pts[i].x(), pts[i].y()}].emplace_back(static_cast<int>(b), static_cast<int>(i));
+  }
+  auto on_boundary = [&](const Point& p, const Point& q) {
+    auto ip = where.find({p.x(), p.y()}), iq = where.find({q.x(), q.y()});
+    if (ip == where.end() || iq == where.end()) return false;
+    for (const auto& [bp, i] : ip->second) {
+      for (const auto& [bq, j] : iq->second) {
+        if (bp != bq) continue;
+        const int n = static_cast<int>(layout.boundary[static_cast<std::size_t>(bp)].points.size());
+        if ((i + 1) % n == j || (j + 1) % n == i) return true;
+      }
+    }
+    return false;
+  };
+  LayoutSegmentation out;
+  std::vector<int> id(regions.size(), -1);
+  for (std::size_t r = 0; r < regions.size(); ++r) {
+    if (regions[r].kind == Kind::Outside) continue;
+    id[r] = static_cast<int>(out.regions.size());
+    LayoutRegion lr;
+    lr.hole = regions[r].kind == Kind::Hole;
+    lr.seed = regions[r].rep;
+    out.regions.push_back(lr);
+  }
+  for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+    const int r = id[static_cast<std::size_t>(f->info())];
+    if (r < 0) continue;
+    const Point &a = f->vertex(0)->point(), &b = f->vertex(1)->point(), &c = f->vertex(2)->point();
+    const double area = 0.5 * ((b.x() - a.x()) * (c.y() - a.y()) - (b.y() - a.y()) * (c.x() - a.x()));
+    LayoutRegion& lr = out.regions[static_cast<std::size_t>(r)];
+    lr.area += area;
+    lr.centroids.emplace_back((a.x() + b.x() + c.x()) / 3.0, (a.y() + b.y() + c.y()) / 3.0);
+    lr.areas.push_back(area);
+  }
+  for (auto e = cdt.finite_edges_begin(); e != cdt.finite_edges_end(); ++e) {
+    if (!e->first->is_constrained(e->second)) continue;
+    const FaceH f = e->first, g = f->neighbor(e->second);
+    const int ra = cdt.is_infinite(f) ? -1 : id[static_cast<std::size_t>(f->info())];
+    const int rb = cdt.is_infinite(g) ? -1 : id[static_cast<std::size_t>(g->info())];
+    if (ra < 0 && rb < 0) continue;
+    const Point& p = f->vertex(CDT::cw(e->second))->point();
+    const Point& q = f->vertex(CDT::ccw(e->second))->point();
+    LayoutInterface li;
+    li.a = ra;
+    li.b = rb;
+    li.p = Vec2(p.x(), p.y());
+    li.q = Vec2(q.x(), q.y());
+    li.boundary = on_boundary(p, q);
+    const double len = std::hypot(q.x() - p.x(), q.y() - p.y());
+    if (ra >= 0) out.regions[static_cast<std::size_t>(ra)].perimeter += len;
+    if (rb >= 0 && rb != ra) out.regions[static_cast<std::size_t>(rb)].perimeter += len;
+    if (li.boundary) {
+      if (ra >= 0) out.regions[static_cast<std::size_t>(ra)].touches_boundary = true;
+      if (rb >= 0) out.regions[static_cast<std::size_t>(rb)].touches_boundary = true;
+    }
+    out.interfaces.push_back(li);
+  }
+  return out;
+}
+
 SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
   validate_layout(layout);
   const std::string src = src_name(layout);
@@ -420,24 +525,9 @@ SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
   }
 
   // 1. Constrained Delaunay triangulation of every polyline.
-  std::vector<Point> pts;
-  std::vector<std::pair<std::size_t, std::size_t>> cons;
-  Eigen::AlignedBox2d box;
-  for (const Curve& c : all_curves(layout)) {
-    const auto& p = c.pl->points;
-    const std::size_t base = pts.size();
-    for (const Vec2& q : p) {
-      pts.emplace_back(q.x(), q.y());
-      box.extend(q);
-    }
-    const std::size_t n = p.size();
-    const std::size_t m = c.pl->closed ? n : n - 1;
-    for (std::size_t i = 0; i < m; ++i) {
-      if (p[i] != p[(i + 1) % n]) cons.emplace_back(base + i, base + (i + 1) % n);
-    }
-  }
   CDT cdt;
-  cdt.insert_constraints(pts.begin(), pts.end(), cons.begin(), cons.end());
+  Eigen::AlignedBox2d box;
+  insert_layout(cdt, layout, box);
 
   // 2. Regions and their kinds (errors for conflicting seeds).
   std::vector<Region> regions = classify_regions(cdt, layout, true);
@@ -446,23 +536,26 @@ SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
   const double max_area = options.max_area_mm2 > 0 ? options.max_area_mm2 : box.sizes().prod() / 5000.0;
   const double deg = std::acos(-1.0) / 180.0;
   const double sin2 = std::pow(std::sin(options.min_angle_deg * deg), 2);
-  {
+  const bool walls_for_angle = options.wall_min_angle && !options.wall_interior_vertices;
+  auto refine = [&](bool walls, double area_bound) {
     for (auto f = cdt.all_faces_begin(); f != cdt.all_faces_end(); ++f) {
       bool in = false;
       if (!cdt.is_infinite(f)) {
         const Kind k = kind_of(regions, f);
-        in = k == Kind::Tube || (k == Kind::Wall && options.wall_interior_vertices);
+        in = k == Kind::Tube || (k == Kind::Wall && walls);
       }
       f->set_in_domain(in);
     }
-    Mesher mesher(cdt, AreaAngleCriteria(sin2, max_area));
+    Mesher mesher(cdt, AreaAngleCriteria(sin2, area_bound));
     mesher.init(true);
     mesher.refine_mesh();
-  }
-  regions = classify_regions(cdt, layout, false);
+    regions = classify_regions(cdt, layout, false);
+  };
+  if (walls_for_angle) refine(true, 0.0);  // angle only, walls and tubes
+  refine(options.wall_interior_vertices, max_area);
 
   // 4. No interior wall vertices: remove Steiner points that landed strictly inside a wall region.
-  if (!options.wall_interior_vertices) {
+  if (!options.wall_interior_vertices && !walls_for_angle) {
     std::vector<VertexH> interior;
     for (auto v = cdt.finite_vertices_begin(); v != cdt.finite_vertices_end(); ++v) {
       if (cdt.are_there_incident_constraints(v)) continue;
@@ -479,6 +572,32 @@ SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
     }
   }
 
+  // Steps 5-8 can leave a refined triangle below the angle bound (6 and 8 insert points after the
+  // refinement): then refine again and repeat them (twice at most).
+  auto min_tube_sin2 = [&]() {
+    double worst = 1;
+    for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
+      const Kind k = kind_of(regions, f);
+      if (k != Kind::Tube && !(k == Kind::Wall && (walls_for_angle || options.wall_interior_vertices))) continue;
+      const Point &pa = f->vertex(0)->point(), &pb = f->vertex(1)->point(), &pc = f->vertex(2)->point();
+      const double a2 = CGAL::squared_distance(pb, pc), b2 = CGAL::squared_distance(pc, pa), c2 = CGAL::squared_distance(pa, pb);
+      const double area = 0.5 * std::abs((pb.x() - pa.x()) * (pc.y() - pa.y()) - (pb.y() - pa.y()) * (pc.x() - pa.x()));
+      const double prod = (a2 <= b2 && a2 <= c2) ? b2 * c2 : (b2 <= c2 ? a2 * c2 : a2 * b2);
+      if (prod > 0) worst = std::min(worst, 4.0 * area * area / prod);
+    }
+    return worst;
+  };
+  auto is_tube = [&](const FaceH& f) { return !cdt.is_infinite(f) && kind_of(regions, f) == Kind::Tube; };
+  auto insert_unfused = [&](const Vec2& p, FaceH hint, int region) {
+    VertexH v = cdt.insert(Point(p.x(), p.y()), hint);
+    v->info() = 0;
+    auto fc = cdt.incident_faces(v), done = fc;
+    do {
+      if (!cdt.is_infinite(fc)) fc->info() = region;
+    } while (++fc != done);
+  };
+  auto pos = [](const VertexH& v) { return Vec2(v->point().x(), v->point().y()); };
+  for (int quality_pass = 0;; ++quality_pass) {
   // 5. Fused flags: on a constraint or in a wall region.
   for (auto v = cdt.finite_vertices_begin(); v != cdt.finite_vertices_end(); ++v) {
     int fused = cdt.are_there_incident_constraints(v) ? 1 : 0;
@@ -490,16 +609,6 @@ SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
     }
     v->info() = fused;
   }
-  auto is_tube = [&](const FaceH& f) { return !cdt.is_infinite(f) && kind_of(regions, f) == Kind::Tube; };
-  auto insert_unfused = [&](const Vec2& p, FaceH hint, int region) {
-    VertexH v = cdt.insert(Point(p.x(), p.y()), hint);
-    v->info() = 0;
-    auto fc = cdt.incident_faces(v), done = fc;
-    do {
-      if (!cdt.is_infinite(fc)) fc->info() = region;
-    } while (++fc != done);
-  };
-  auto pos = [](const VertexH& v) { return Vec2(v->point().x(), v->point().y()); };
 
   // 6. Spuriously fused tube edges (ALGORITHMS.md 3.5 step 4): split long unconstrained tube edges that join
   // two fused vertices at their midpoints (the new vertex is unfused). Every edge created by a Delaunay
@@ -568,6 +677,11 @@ SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
                                : Vec2((pos(t[0]) + pos(t[1]) + pos(t[2])) / 3.0);
       insert_unfused(p, f, f->info());
     }
+  }
+
+    if (quality_pass >= 2 || min_tube_sin2() >= sin2 * (1 - 1e-9)) break;
+    if (walls_for_angle) refine(true, 0.0);
+    refine(options.wall_interior_vertices, max_area);
   }
 
   // 9. Output: tube and wall faces, compacted vertices.

@@ -10,5 +10,6 @@ using Action = std::function<int()>;
 
 Action register_flatten(CLI::App& app);
 Action register_simulate(CLI::App& app);
+Action register_trace(CLI::App& app);
 
 }  // namespace inflatable::cli

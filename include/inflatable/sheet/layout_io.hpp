@@ -45,4 +45,8 @@ SheetMesh read_sheet_obj(const std::string& path);
 // fused vertex. (An unfused vertex on the mesh boundary comes back fused.)
 void write_sheet_obj(const SheetMesh& mesh, std::ostream& out);
 
+// 3D positions of the sheet's vertices (e.g. deployed or lifted) as an OBJ with the same vertices and faces
+// as write_sheet_obj (groups wall / tube, faces in the same order); `header` becomes a comment line.
+void write_sheet_positions_obj(const MatX3& P, const SheetMesh& mesh, const std::string& header, std::ostream& out);
+
 }  // namespace inflatable::sheet

@@ -19,6 +19,8 @@ struct MeshingOptions {
   bool wall_interior_vertices = false;  // true: refine walls like tubes (interior wall vertices)
   double spurious_edge_min_rel_length = 0.3;  // split tube edges joining two fused vertices that are
                                               // longer than this x mean tube edge length
+  bool wall_min_angle = false;          // true: refine walls for the angle bound only (no area bound), so
+                                        // interior wall vertices appear only where thin walls need them
 };
 
 // Checks a layout before meshing. Throws Error(Input) "SOURCE: ..." (SOURCE = layout.source or "LAYOUT")
@@ -32,5 +34,29 @@ void validate_layout(const Layout& layout);
 // ("LAYOUT: region near (x, y) has no seed and is too thin to be an air channel (add a fused seed or widen
 // it)"); Error(Config) for options out of range; Error(Internal) if a tube triangle keeps 3 fused corners.
 SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options = MeshingOptions{});
+
+// The regions of a layout before any refinement: the constrained Delaunay triangulation of its curves,
+// flooded across unconstrained edges. Seeds are ignored; regions outside the outline are dropped and
+// regions inside a boundary hole loop are flagged. Used by `trace` to classify regions by its own field
+// and to find channels sealed off from the sheet boundary. Runs validate_layout first.
+struct LayoutRegion {
+  bool hole = false;               // inside a boundary hole loop
+  Vec2 seed{0, 0};                 // centroid of the region's largest triangle (strictly inside)
+  double area = 0;                 // mm^2
+  double perimeter = 0;            // mm (curves and boundary around it)
+  std::vector<Vec2> centroids;     // of the region's triangles
+  std::vector<double> areas;       // of the region's triangles
+  bool touches_boundary = false;   // shares an edge with a boundary loop
+};
+struct LayoutInterface {           // one constrained triangulation edge between two regions
+  int a = -1, b = -1;              // region ids (-1: outside the sheet)
+  Vec2 p{0, 0}, q{0, 0};           // the edge's endpoints (input coordinates, exactly)
+  bool boundary = false;           // the edge lies on a boundary loop
+};
+struct LayoutSegmentation {
+  std::vector<LayoutRegion> regions;
+  std::vector<LayoutInterface> interfaces;
+};
+LayoutSegmentation segment_layout(const Layout& layout);
 
 }  // namespace inflatable::sheet

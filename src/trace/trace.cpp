@@ -1,0 +1,889 @@
+#include "inflatable/trace/trace.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <unordered_map>
+
+#include "inflatable/core/error.hpp"
+#include "inflatable/core/log.hpp"
+#include "inflatable/geometry/polyline.hpp"
+#include "inflatable/geometry/triangle_locator.hpp"
+#include "inflatable/mesh/mesh_topology.hpp"
+#include "inflatable/mesh/refine.hpp"
+#include "inflatable/sheet/mesher.hpp"
+#include "inflatable/trace/contours.hpp"
+#include "inflatable/trace/stripes.hpp"
+
+namespace inflatable::trace {
+
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+using T = ConfigRule::Type;
+using geometry::Curve;
+
+}  // namespace
+
+const Json& default_config() {
+  static const Json j = Json::parse(R"({
+    "stripes": {"spacing_mm": 0, "samples_per_period": 8, "max_iterations": 60, "tolerance": 1e-10, "seed": 1234567},
+    "contours": {"resolution_mm": 0.4},
+    "cleanup": {"min_contour_length_mm": 10, "glancing_angle_deg": 25, "trim_distance_fraction": 0.2,
+                "edge_length_mm": 4, "tolerance_mm": 0.1, "merge_distance_fraction": 0.05,
+                "boundary_snap_fraction": 0},
+    "loops": {"break": true, "gap_width_fraction": 0.3, "min_channel_area_fraction": 0.25,
+              "min_channel_width_fraction": 0.15},
+    "meshing": {"max_area_mm2": 0, "min_angle_deg": 20, "wall_interior_vertices": false, "wall_min_angle": true,
+                "spurious_edge_min_rel_length": 0.3},
+    "check": {"cell_spacings": 3, "min_cell_coverage": 0.9}
+  })");
+  return j;
+}
+
+const std::vector<ConfigRule>& config_rules() {
+  static const std::vector<ConfigRule> r = {
+      {"/stripes/spacing_mm", T::Number, 0, 1e6, false, {}, "wall-centre spacing of the stripes (mm); 0 = the flattening's channel spacing"},
+      {"/stripes/samples_per_period", T::Number, 3, 1e3, false, {}, "refine the flat mesh until every edge is below spacing / this"},
+      {"/stripes/max_iterations", T::Integer, 1, 1e6, false, {}, "inverse-power iterations of the stripe eigenproblem at most"},
+      {"/stripes/tolerance", T::Number, 0, 1, false, {}, "stop the iterations when the eigenvalue estimate changes by less than this (relative)"},
+      {"/stripes/seed", T::Integer, 0, 4294967295.0, false, {}, "seed of the random start vector (the result is deterministic for a seed)"},
+      {"/contours/resolution_mm", T::Number, 0, 1e3, true, {}, "sample spacing of the wall distance near the walls (mm)"},
+      {"/cleanup/min_contour_length_mm", T::Number, 0, 1e6, false, {}, "drop wall contours shorter than this (mm)"},
+      {"/cleanup/glancing_angle_deg", T::Number, 0, 90, false, {}, "trim wall ends meeting the sheet boundary at a smaller angle (deg; 0 = off)"},
+      {"/cleanup/trim_distance_fraction", T::Number, 0, 10, true, {}, "a trimmed end leaves the curve where it is this x spacing away from the boundary and runs straight to it"},
+      {"/cleanup/edge_length_mm", T::Number, 0, 1e6, true, {}, "longest segment of the output curves (mm)"},
+      {"/cleanup/tolerance_mm", T::Number, 0, 1e6, true, {}, "largest distance of the output curves from the traced zero set (mm)"},
+      {"/cleanup/merge_distance_fraction", T::Number, 0, 1, false, {}, "remove curve points closer than this x spacing to another curve (0 = off)"},
+      {"/cleanup/boundary_snap_fraction", T::Number, 0, 1, false, {}, "a wall end closer than this x spacing to a boundary vertex moves onto it"},
+      {"/loops/break", T::Boolean, 0, 0, false, {}, "open channels sealed off from the sheet boundary by a gap through a wall"},
+      {"/loops/gap_width_fraction", T::Number, 0, 10, true, {}, "width of such a gap, x spacing"},
+      {"/loops/min_channel_area_fraction", T::Number, 0, 1e3, false, {}, "channels smaller than this x spacing^2 are fused (not opened)"},
+      {"/loops/min_channel_width_fraction", T::Number, 0, 1e3, false, {}, "channels narrower than this x spacing on average (2 area / perimeter) are fused (e.g. slivers along the boundary)"},
+      {"/meshing/max_area_mm2", T::Number, 0, 1e9, false, {}, "largest channel triangle (mm^2); 0 = spacing^2 / 50"},
+      {"/meshing/min_angle_deg", T::Number, 0, 30, false, {}, "smallest channel triangle angle (deg)"},
+      {"/meshing/wall_interior_vertices", T::Boolean, 0, 0, false, {}, "allow vertices inside walls (walls are then refined like channels)"},
+      {"/meshing/wall_min_angle", T::Boolean, 0, 0, false, {}, "refine walls for the angle bound only: interior wall vertices only where thin walls need them"},
+      {"/meshing/spurious_edge_min_rel_length", T::Number, 0, 1e3, false, {}, "split channel edges joining two fused vertices longer than this x mean edge"},
+      {"/check/cell_spacings", T::Number, 0.5, 1e3, false, {}, "wall-fraction check: square cells of this many spacings"},
+      {"/check/min_cell_coverage", T::Number, 0, 1, false, {}, "wall-fraction check: only cells covered by the sheet to at least this fraction"},
+  };
+  return r;
+}
+
+namespace {
+
+double tri_area(const Vec2& a, const Vec2& b, const Vec2& c) {
+  return 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+}
+
+// Clusters of flagged faces connected through shared vertices.
+int count_clusters(const MatX3i& F, const std::vector<char>& flag) {
+  std::vector<int> parent(static_cast<std::size_t>(F.rows()));
+  std::iota(parent.begin(), parent.end(), 0);
+  std::function<int(int)> find = [&](int x) {
+    while (parent[static_cast<std::size_t>(x)] != x) x = parent[static_cast<std::size_t>(x)] = parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(x)])];
+    return x;
+  };
+  std::unordered_map<int, int> first;  // vertex -> a flagged face
+  for (Index f = 0; f < F.rows(); ++f) {
+    if (!flag[static_cast<std::size_t>(f)]) continue;
+    for (int k = 0; k < 3; ++k) {
+      auto [it, inserted] = first.emplace(F(f, k), static_cast<int>(f));
+      if (!inserted) parent[static_cast<std::size_t>(find(static_cast<int>(f)))] = find(it->second);
+    }
+  }
+  int n = 0;
+  for (Index f = 0; f < F.rows(); ++f) n += flag[static_cast<std::size_t>(f)] && find(static_cast<int>(f)) == f;
+  return n;
+}
+
+struct BoundaryPoint {
+  int loop = -1, segment = -1;
+  double t = 0;
+  Vec2 point{0, 0};
+  double distance = std::numeric_limits<double>::infinity();
+};
+
+struct Boundary {
+  std::vector<std::vector<Vec2>> loops;  // outer first (CCW), then holes
+  BoundaryPoint closest(const Vec2& p) const {
+    BoundaryPoint best;
+    for (std::size_t l = 0; l < loops.size(); ++l) {
+      const auto& L = loops[l];
+      for (std::size_t i = 0; i < L.size(); ++i) {
+        const Vec2 a = L[i], b = L[(i + 1) % L.size()];
+        const Vec2 d = b - a;
+        const double t = d.squaredNorm() > 0 ? std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
+        const Vec2 q = a + t * d;
+        const double dist = (q - p).norm();
+        if (dist < best.distance) {
+          best.distance = dist;
+          best.loop = static_cast<int>(l);
+          best.segment = static_cast<int>(i);
+          best.t = t;
+          best.point = q;
+        }
+      }
+    }
+    return best;
+  }
+};
+
+// Replaces the interval [s0, s1] (arclength; for a closed curve taken modulo the length, s0 < s1 < s0 + L)
+// of a curve by nothing: returns the remaining pieces (open), each with at least 2 points.
+std::vector<Curve> cut_interval(const Curve& c, double s0, double s1) {
+  const auto& P = c.points;
+  const std::size_t n = P.size();
+  std::vector<double> S(n + 1, 0.0);
+  const std::size_t m = c.closed ? n : n - 1;
+  for (std::size_t i = 0; i < m; ++i) S[i + 1] = S[i] + (P[(i + 1) % n] - P[i]).norm();
+  const double L = S[m];
+  auto point_at = [&](double s) {
+    if (c.closed) {
+      s = std::fmod(s, L);
+      if (s < 0) s += L;
+    }
+    s = std::clamp(s, 0.0, L);
+    std::size_t i = static_cast<std::size_t>(std::upper_bound(S.begin(), S.begin() + static_cast<long>(m) + 1, s) - S.begin());
+    i = std::clamp<std::size_t>(i, 1, m) - 1;
+    const double len = S[i + 1] - S[i];
+    const double t = len > 0 ? (s - S[i]) / len : 0.0;
+    return Vec2(P[i] + t * (P[(i + 1) % n] - P[i]));
+  };
+  // Points strictly between s1 and s0 + L (closed) or outside [s0, s1] (open), in curve order.
+  std::vector<Curve> out;
+  if (c.closed) {
+    Curve piece;
+    piece.points.push_back(point_at(s1));
+    // Collect vertices with arclength in (s1, s0 + L) in increasing order.
+    std::vector<std::pair<double, Vec2>> pts;
+    for (std::size_t k = 0; k < n; ++k) {
+      double sv = S[k];
+      while (sv <= s1) sv += L;
+      if (sv < s0 + L) pts.emplace_back(sv, P[k]);
+    }
+    std::sort(pts.begin(), pts.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    for (const auto& q : pts) piece.points.push_back(q.second);
+    piece.points.push_back(point_at(s0));
+    out.push_back(piece);
+  } else {
+    if (s0 > 0) {
+      Curve a;
+      for (std::size_t k = 0; k < n && S[k] < s0; ++k) a.points.push_back(P[k]);
+      a.points.push_back(point_at(s0));
+      if (a.points.size() >= 2) out.push_back(a);
+    }
+    if (s1 < L) {
+      Curve b;
+      b.points.push_back(point_at(s1));
+      for (std::size_t k = 0; k < n; ++k) {
+        if (S[k] > s1) b.points.push_back(P[k]);
+      }
+      if (b.points.size() >= 2) out.push_back(b);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress& progress) {
+  auto phase = [&](const std::string& p) {
+    if (progress) progress(p);
+  };
+  const std::string src = in.source.empty() ? std::string("flattening") : in.source;
+  if (in.F.rows() == 0) throw_input(src + ": the flattening has no faces");
+  if (in.uv.rows() != in.target_V.rows()) {
+    throw_input(src + ": the flat map has " + std::to_string(in.uv.rows()) + " vertices but the target has " +
+                std::to_string(in.target_V.rows()) + " (they must match one to one)");
+  }
+  if (!in.uv.allFinite() || !in.target_V.allFinite()) throw_input(src + ": non-finite vertex coordinates");
+  TraceResult res;
+  TraceReport& rep = res.report;
+  Stopwatch sw;
+
+  const double spacing = cfg["stripes"]["spacing_mm"].get<double>() > 0 ? cfg["stripes"]["spacing_mm"].get<double>() : in.spacing_mm;
+  if (!(spacing > 0)) throw_config(src + ": channel spacing must be > 0");
+  rep.spacing_mm = spacing;
+  const double smin = in.sigma_min, smax = in.sigma_max;
+
+  // --- 1. fields at the vertices, refinement ------------------------------------------------------------
+  phase("fields");
+  MatX3i F = in.F;
+  {
+    double total = 0;
+    for (Index f = 0; f < F.rows(); ++f) total += tri_area(in.uv.row(F(f, 0)), in.uv.row(F(f, 1)), in.uv.row(F(f, 2)));
+    if (total < 0) F.col(1).swap(F.col(2));  // a mirrored map: keep the faces counter-clockwise
+  }
+  rep.flat_faces = F.rows();
+  const Index nv = in.uv.rows();
+  Eigen::MatrixXd attr = Eigen::MatrixXd::Zero(nv, 3);
+  {
+    VecX wsum = VecX::Zero(nv);
+    for (Index f = 0; f < F.rows(); ++f) {
+      const Vec2 a = in.uv.row(F(f, 0)), b = in.uv.row(F(f, 1)), c = in.uv.row(F(f, 2));
+      const Vec3 A = in.target_V.row(F(f, 0)), B = in.target_V.row(F(f, 1)), C = in.target_V.row(F(f, 2));
+      // Jacobian of target -> flat in an orthonormal frame of the target triangle.
+      const Vec3 e1 = B - A, e2 = C - A;
+      const Vec3 n = e1.cross(e2);
+      if (n.norm() <= 0) continue;
+      const Vec3 t1 = e1.normalized(), t2 = n.normalized().cross(t1);
+      Mat2 Dt, Du;
+      Dt << e1.dot(t1), e2.dot(t1), e1.dot(t2), e2.dot(t2);
+      Du.col(0) = b - a;
+      Du.col(1) = c - a;
+      const Mat2 J = Du * Dt.inverse();
+      Eigen::JacobiSVD<Mat2> svd(J, Eigen::ComputeFullU);
+      const Vec2 u0 = svd.matrixU().col(0);
+      const double s0 = svd.singularValues()[0];
+      const double phi = std::atan2(u0.y(), u0.x());
+      const double w = std::abs(tri_area(a, b, c));
+      for (int k = 0; k < 3; ++k) {
+        attr(F(f, k), 0) += w * std::cos(2 * phi);
+        attr(F(f, k), 1) += w * std::sin(2 * phi);
+        attr(F(f, k), 2) += w * s0;
+        wsum[F(f, k)] += w;
+      }
+    }
+    for (Index v = 0; v < nv; ++v) {
+      if (wsum[v] > 0) {
+        attr(v, 2) /= wsum[v];
+      } else {
+        attr(v, 2) = 0.5 * (smin + smax);
+      }
+    }
+  }
+  mesh::RefineResult refined = mesh::refine_longest_edge(in.uv, F, attr, spacing / cfg["stripes"]["samples_per_period"].get<double>());
+  StripeMesh sm;
+  sm.V = refined.V;
+  sm.F = refined.F;
+  sm.angle.resize(sm.V.rows());
+  sm.sigma.resize(sm.V.rows());
+  for (Index v = 0; v < sm.V.rows(); ++v) {
+    sm.angle[v] = 0.5 * std::atan2(refined.attributes(v, 1), refined.attributes(v, 0));
+    sm.sigma[v] = std::clamp(refined.attributes(v, 2), smin, smax);
+  }
+  rep.stripe_vertices = sm.V.rows();
+  rep.stripe_faces = sm.F.rows();
+  rep.t_fields = sw.seconds();
+
+  // --- 2. stripes ----------------------------------------------------------------------------------------
+  phase("stripes");
+  StripeOptions so;
+  so.spacing_mm = spacing;
+  so.max_iterations = cfg["stripes"]["max_iterations"].get<int>();
+  so.tolerance = cfg["stripes"]["tolerance"].get<double>();
+  so.seed = cfg["stripes"]["seed"].get<unsigned>();
+  const StripeField sf = solve_stripes(sm, so);
+  rep.stripe_iterations = sf.iterations;
+  rep.stripe_eigenvalue = sf.eigenvalue;
+  rep.stripe_residual = sf.residual;
+  {
+    std::vector<char> fs(static_cast<std::size_t>(sm.F.rows()));
+    for (Index f = 0; f < sm.F.rows(); ++f) fs[static_cast<std::size_t>(f)] = sf.field_index2[static_cast<std::size_t>(f)] != 0;
+    rep.field_singularities = count_clusters(sm.F, fs);
+    rep.stripe_forks = count_clusters(sm.F, sf.psi_zero);
+  }
+  rep.t_stripes = sw.seconds() - rep.t_fields;
+
+  // --- 3. contours -----------------------------------------------------------------------------------------
+  phase("contours");
+  VecX cw(sm.V.rows());
+  for (Index v = 0; v < sm.V.rows(); ++v) cw[v] = canonical_wall_width(sm.sigma[v]);
+  auto sdf = [&](Index f, const Vec3& b) {
+    const double c = b[0] * cw[sm.F(f, 0)] + b[1] * cw[sm.F(f, 1)] + b[2] * cw[sm.F(f, 2)];
+    return wall_sdf(stripe_phase(sm, sf, f, b), c);
+  };
+  double max_edge = 0;
+  for (Index f = 0; f < sm.F.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) max_edge = std::max(max_edge, (sm.V.row(sm.F(f, k)) - sm.V.row(sm.F(f, (k + 1) % 3))).norm());
+  }
+  const int N = std::max(1, static_cast<int>(std::ceil(max_edge / cfg["contours"]["resolution_mm"].get<double>())));
+  rep.contour_subdivisions = N;
+  std::vector<char> candidate(static_cast<std::size_t>(sm.F.rows()), 0);
+  for (Index f = 0; f < sm.F.rows(); ++f) {
+    const FaceStripe fs = face_stripe(sm, sf, f);
+    double spread = 0;
+    for (int a = 0; a < 3; ++a)
+      for (int b = a + 1; b < 3; ++b) spread = std::max(spread, std::abs(fs.z[a] - fs.z[b]));
+    const double lmin = std::min({fs.carrier[0], fs.carrier[1], fs.carrier[2]});
+    const double lmax = std::max({fs.carrier[0], fs.carrier[1], fs.carrier[2]});
+    const double cmin = std::min({cw[sm.F(f, 0)], cw[sm.F(f, 1)], cw[sm.F(f, 2)]});
+    const double cmax = std::max({cw[sm.F(f, 0)], cw[sm.F(f, 1)], cw[sm.F(f, 2)]});
+    double dmin = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < 3; ++k) {
+      Vec3 b = Vec3::Zero();
+      b[k] = 1;
+      dmin = std::min(dmin, std::abs(sdf(f, b)));
+    }
+    const double bound = (lmax - lmin) + 0.5 * kPi * spread + 0.5 * (cmax - cmin) + 1e-9;
+    candidate[static_cast<std::size_t>(f)] = spread > 1.0 || sf.field_index2[static_cast<std::size_t>(f)] != 0 || dmin <= bound;
+  }
+  ContourStats cst;
+  const std::vector<ContourPolyline> raw = extract_contours(sm.V, sm.F, sf.edges, N, sdf, candidate, &cst);
+  rep.contour_faces_refined = cst.faces_refined;
+  rep.contour_samples = cst.samples_evaluated;
+  rep.contours = static_cast<int>(raw.size());
+  for (const auto& c : raw) rep.contours_closed += c.closed;
+  rep.t_contours = sw.seconds() - rep.t_fields - rep.t_stripes;
+
+  // --- 4. clean-up ---------------------------------------------------------------------------------------
+  phase("cleanup");
+  Boundary boundary;
+  {
+    const auto loops = mesh::boundary_loops(F);
+    std::vector<std::pair<double, std::vector<Vec2>>> L;
+    for (const auto& loop : loops) {
+      std::vector<Vec2> pts;
+      for (int v : loop) pts.emplace_back(in.uv.row(v));
+      double a = 0;
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        const Vec2& p = pts[i];
+        const Vec2& q = pts[(i + 1) % pts.size()];
+        a += p.x() * q.y() - p.y() * q.x();
+      }
+      L.emplace_back(std::abs(a), pts);
+    }
+    if (L.empty()) throw_input(src + ": the flattening has no boundary (a closed surface cannot be laid flat)");
+    std::stable_sort(L.begin(), L.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+    for (auto& l : L) boundary.loops.push_back(std::move(l.second));
+    // The outer loop counter-clockwise.
+    double a = 0;
+    const auto& o = boundary.loops[0];
+    for (std::size_t i = 0; i < o.size(); ++i) a += o[i].x() * o[(i + 1) % o.size()].y() - o[i].y() * o[(i + 1) % o.size()].x();
+    if (a < 0) std::reverse(boundary.loops[0].begin(), boundary.loops[0].end());
+  }
+
+  const double min_len = cfg["cleanup"]["min_contour_length_mm"].get<double>();
+  std::vector<Curve> curves;
+  for (const auto& c : raw) {
+    Curve k;
+    k.points = c.points;
+    k.closed = c.closed;
+    if (k.points.size() < 2 || geometry::curve_length(k) < min_len || (k.closed && k.points.size() < 3)) {
+      ++rep.contours_dropped;
+      continue;
+    }
+    curves.push_back(std::move(k));
+  }
+
+  // Ends on the boundary: exact boundary points.
+  for (Curve& c : curves) {
+    if (c.closed) continue;
+    for (int end = 0; end < 2; ++end) {
+      Vec2& p = end == 0 ? c.points.front() : c.points.back();
+      p = boundary.closest(p).point;
+    }
+  }
+
+  // Glancing ends.
+  const double glancing = cfg["cleanup"]["glancing_angle_deg"].get<double>() * kPi / 180.0;
+  const double trim_dist = cfg["cleanup"]["trim_distance_fraction"].get<double>() * spacing;
+  if (glancing > 0) {
+    for (std::size_t ci = 0; ci < curves.size(); ++ci) {
+      Curve& c = curves[ci];
+      if (c.closed) continue;
+      for (int end = 0; end < 2; ++end) {
+        if (end == 1) std::reverse(c.points.begin(), c.points.end());
+        const BoundaryPoint bp = boundary.closest(c.points.front());
+        const auto& loop = boundary.loops[static_cast<std::size_t>(bp.loop)];
+        const Vec2 tb = (loop[(static_cast<std::size_t>(bp.segment) + 1) % loop.size()] - loop[static_cast<std::size_t>(bp.segment)]).normalized();
+        // Direction of the curve over its first 0.1 spacing.
+        Vec2 probe = c.points.back();
+        double acc = 0;
+        for (std::size_t i = 1; i < c.points.size(); ++i) {
+          acc += (c.points[i] - c.points[i - 1]).norm();
+          if (acc >= 0.1 * spacing) {
+            probe = c.points[i];
+            break;
+          }
+        }
+        const Vec2 d = (probe - c.points.front()).normalized();
+        const double angle = std::acos(std::min(1.0, std::abs(d.dot(tb))));
+        if (angle < glancing) {
+          // First point at least trim_dist from the boundary, within the first half of the curve.
+          const double half = 0.5 * geometry::curve_length(c);
+          double s = 0;
+          std::size_t k = 0;
+          for (std::size_t i = 1; i < c.points.size() && s < half; ++i) {
+            s += (c.points[i] - c.points[i - 1]).norm();
+            if (boundary.closest(c.points[i]).distance >= trim_dist) {
+              k = i;
+              break;
+            }
+          }
+          if (k > 0) {
+            const BoundaryPoint q = boundary.closest(c.points[k]);
+            std::vector<Vec2> pts{q.point};
+            pts.insert(pts.end(), c.points.begin() + static_cast<long>(k), c.points.end());
+            c.points = std::move(pts);
+            ++rep.ends_trimmed;
+          }
+        }
+        if (end == 1) std::reverse(c.points.begin(), c.points.end());
+      }
+    }
+  }
+
+  // Snap ends to nearby boundary vertices, then insert the remaining ends into the boundary loops.
+  const double snap = cfg["cleanup"]["boundary_snap_fraction"].get<double>() * spacing;
+  struct Insert {
+    double t;
+    Vec2 p;
+  };
+  std::vector<std::vector<std::vector<Insert>>> inserts(boundary.loops.size());
+  for (std::size_t l = 0; l < boundary.loops.size(); ++l) inserts[l].resize(boundary.loops[l].size());
+  for (Curve& c : curves) {
+    if (c.closed) continue;
+    for (int end = 0; end < 2; ++end) {
+      Vec2& p = end == 0 ? c.points.front() : c.points.back();
+      const BoundaryPoint bp = boundary.closest(p);
+      const auto& loop = boundary.loops[static_cast<std::size_t>(bp.loop)];
+      const Vec2 a = loop[static_cast<std::size_t>(bp.segment)], b = loop[(static_cast<std::size_t>(bp.segment) + 1) % loop.size()];
+      if ((p - a).norm() <= snap || (p - b).norm() <= snap) {
+        p = (p - a).norm() <= (p - b).norm() ? a : b;
+      } else {
+        p = bp.point;
+        inserts[static_cast<std::size_t>(bp.loop)][static_cast<std::size_t>(bp.segment)].push_back({bp.t, p});
+      }
+    }
+  }
+  std::vector<Curve> loops;
+  for (std::size_t l = 0; l < boundary.loops.size(); ++l) {
+    Curve c;
+    c.closed = true;
+    for (std::size_t i = 0; i < boundary.loops[l].size(); ++i) {
+      c.points.push_back(boundary.loops[l][i]);
+      auto& ins = inserts[l][i];
+      std::sort(ins.begin(), ins.end(), [](const Insert& x, const Insert& y) { return x.t < y.t; });
+      for (const Insert& q : ins) {
+        if (q.p != c.points.back()) c.points.push_back(q.p);
+      }
+    }
+    if (c.points.size() > 1 && c.points.back() == c.points.front()) c.points.pop_back();
+    c.fixed.assign(c.points.size(), 1);
+    loops.push_back(std::move(c));
+  }
+
+  // Simplify (with the boundary loops held fixed, so no curve crosses them) and declutter.
+  for (const Curve& c : curves) rep.points_before += static_cast<Index>(c.points.size());
+  std::vector<Curve> all = loops;
+  all.insert(all.end(), curves.begin(), curves.end());
+  geometry::SimplifyOptions sopt;
+  sopt.max_edge = cfg["cleanup"]["edge_length_mm"].get<double>();
+  sopt.tolerance = cfg["cleanup"]["tolerance_mm"].get<double>();
+  geometry::SimplifyStats sst;
+  all = geometry::simplify_curves(all, sopt, &sst);
+  rep.crossing_repairs = sst.crossing_repairs;
+  const double merge = cfg["cleanup"]["merge_distance_fraction"].get<double>() * spacing;
+  if (merge > 0) rep.points_removed_near_curves = geometry::remove_points_near_other_curves(all, merge);
+  {
+    const auto bad = geometry::find_crossings(all);
+    if (!bad.empty()) {
+      const auto& s = bad.front().first;
+      const Vec2 p = all[static_cast<std::size_t>(s.curve)].points[static_cast<std::size_t>(s.segment)];
+      throw_internal(src + ": cleaned wall curves cross near (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")");
+    }
+  }
+  for (std::size_t i = loops.size(); i < all.size(); ++i) rep.points_after += static_cast<Index>(all[i].points.size());
+  rep.t_cleanup = sw.seconds() - rep.t_fields - rep.t_stripes - rep.t_contours;
+
+  // --- 5. regions and sealed channels --------------------------------------------------------------------
+  phase("regions");
+  geometry::TriangleLocator stripe_loc(sm.V, sm.F);
+  auto sdf_at = [&](const Vec2& p) {
+    const geometry::Location L = stripe_loc.locate(p);
+    return sdf(L.face, L.bary);
+  };
+  auto to_layout = [&](const std::vector<Curve>& cs) {
+    sheet::Layout lay;
+    lay.source = src;
+    lay.spacing_mm = spacing;
+    for (std::size_t i = 0; i < cs.size(); ++i) {
+      sheet::Polyline pl;
+      pl.points = cs[i].points;
+      pl.closed = cs[i].closed;
+      (i < loops.size() ? lay.boundary : lay.walls).push_back(std::move(pl));
+    }
+    return lay;
+  };
+  enum class RKind { Wall, Tube, Hole };
+  struct Classified {
+    sheet::LayoutSegmentation seg;
+    std::vector<RKind> kind;
+  };
+  auto classify = [&](const sheet::Layout& lay) {
+    Classified c;
+    c.seg = sheet::segment_layout(lay);
+    c.kind.resize(c.seg.regions.size());
+    for (std::size_t r = 0; r < c.seg.regions.size(); ++r) {
+      const auto& R = c.seg.regions[r];
+      if (R.hole) {
+        c.kind[r] = RKind::Hole;
+        continue;
+      }
+      double vote = 0;
+      for (std::size_t t = 0; t < R.centroids.size(); ++t) vote += R.areas[t] * (sdf_at(R.centroids[t]) < 0 ? 1.0 : -1.0);
+      c.kind[r] = vote > 0 ? RKind::Wall : RKind::Tube;
+    }
+    return c;
+  };
+  const bool break_loops = cfg["loops"]["break"].get<bool>();
+  const double gap = cfg["loops"]["gap_width_fraction"].get<double>() * spacing;
+  const double min_channel_area = cfg["loops"]["min_channel_area_fraction"].get<double>() * spacing * spacing;
+  const double min_channel_width = cfg["loops"]["min_channel_width_fraction"].get<double>() * spacing;
+  auto too_small = [&](const sheet::LayoutRegion& R) {
+    return R.area < min_channel_area || 2 * R.area < min_channel_width * R.perimeter;
+  };
+  std::vector<Vec2> extra_fused;
+  Classified cl = classify(to_layout(all));
+  const int max_rounds = 4 * static_cast<int>(cl.seg.regions.size()) + 4;
+  for (int round = 0; break_loops && round < max_rounds; ++round) {
+    const auto& regions = cl.seg.regions;
+    const std::size_t nr = regions.size();
+    // Fed channels: tube regions touching the boundary.
+    std::vector<char> fed(nr, 0), sealed(nr, 0);
+    for (std::size_t r = 0; r < nr; ++r) {
+      if (cl.kind[r] != RKind::Tube) continue;
+      fed[r] = regions[r].touches_boundary;
+      sealed[r] = !fed[r] && !too_small(regions[r]);
+    }
+    // Interface points per (region pair).
+    struct Cand {
+      double d;
+      Vec2 a, b;
+      bool to_boundary;
+    };
+    Cand best{std::numeric_limits<double>::infinity(), Vec2::Zero(), Vec2::Zero(), false};
+    bool any_sealed = false;
+    // For each wall region: its interface points with sealed channels, fed channels and the boundary.
+    std::vector<std::vector<Vec2>> pts_sealed(nr), pts_fed(nr), pts_bnd(nr);
+    for (const auto& li : cl.seg.interfaces) {
+      for (int side = 0; side < 2; ++side) {
+        const int w = side == 0 ? li.a : li.b, o = side == 0 ? li.b : li.a;
+        if (w < 0 || cl.kind[static_cast<std::size_t>(w)] != RKind::Wall) continue;
+        std::vector<Vec2>* dst = nullptr;
+        if (li.boundary) {
+          dst = &pts_bnd[static_cast<std::size_t>(w)];
+        } else if (o >= 0 && sealed[static_cast<std::size_t>(o)]) {
+          dst = &pts_sealed[static_cast<std::size_t>(w)];
+        } else if (o >= 0 && fed[static_cast<std::size_t>(o)]) {
+          dst = &pts_fed[static_cast<std::size_t>(w)];
+        }
+        if (!dst) continue;
+        dst->push_back(0.5 * (li.p + li.q));
+        dst->push_back(li.p);
+      }
+    }
+    for (std::size_t r = 0; r < nr; ++r) any_sealed = any_sealed || sealed[r];
+    if (!any_sealed) break;
+    const std::vector<Curve>& cur = all;
+    auto crosses_any = [&](const Vec2& a, const Vec2& b) {
+      // Does the open segment ab cross or touch any curve segment (other than at a and b)?
+      for (const Curve& c : cur) {
+        const std::size_t n = c.points.size(), m = c.closed ? n : n - 1;
+        for (std::size_t i = 0; i < m; ++i) {
+          const Vec2 p = c.points[i], q = c.points[(i + 1) % n];
+          auto orient = [](const Vec2& x, const Vec2& y, const Vec2& z) {
+            const double v = (y - x).x() * (z - x).y() - (y - x).y() * (z - x).x();
+            return (v > 0) - (v < 0);
+          };
+          if (p == a || p == b || q == a || q == b) continue;
+          const int o1 = orient(a, b, p), o2 = orient(a, b, q), o3 = orient(p, q, a), o4 = orient(p, q, b);
+          if (o1 != o2 && o3 != o4) return true;
+        }
+      }
+      return false;
+    };
+    for (std::size_t w = 0; w < nr; ++w) {
+      if (pts_sealed[w].empty()) continue;
+      for (int target = 0; target < 2; ++target) {
+        const auto& B = target == 0 ? pts_fed[w] : pts_bnd[w];
+        for (const Vec2& a : pts_sealed[w]) {
+          for (const Vec2& b : B) {
+            const double d = (a - b).norm();
+            if (d < best.d && d > 1e-9) {
+              if (sdf_at(0.5 * (a + b)) >= 0) continue;
+              if (crosses_any(a, b)) continue;
+              best = {d, a, b, target == 1};
+            }
+          }
+        }
+      }
+    }
+    if (!std::isfinite(best.d)) {
+      // A sealed channel with no way out through one wall: fuse it.
+      for (std::size_t r = 0; r < nr; ++r) {
+        if (sealed[r]) {
+          extra_fused.push_back(regions[r].seed);
+          ++rep.channels_fused;
+        }
+      }
+      break;
+    }
+    // Cut the gap: find the curves through a and b (closest points), remove +-gap/2 around them and join
+    // the cut ends on either side of ab by straight connectors.
+    auto locate_on = [&](const Vec2& p, bool allow_boundary) {
+      std::pair<std::size_t, geometry::PolylinePoint> bestp{0, {}};
+      bestp.second.distance = std::numeric_limits<double>::infinity();
+      for (std::size_t i = allow_boundary ? 0 : loops.size(); i < all.size(); ++i) {
+        if (!allow_boundary && i < loops.size()) continue;
+        if (allow_boundary && i >= loops.size()) continue;
+        const geometry::PolylinePoint q = geometry::closest_point(all[i], p);
+        if (q.distance < bestp.second.distance) bestp = {i, q};
+      }
+      return bestp;
+    };
+    const auto [ca, pa] = locate_on(best.a, false);
+    const double L_a = geometry::curve_length(all[ca]);
+    double half = 0.5 * gap;
+    if (!all[ca].closed) half = std::min({half, 0.45 * pa.arclength, 0.45 * (L_a - pa.arclength)});
+    if (all[ca].closed) half = std::min(half, 0.25 * L_a);
+    const Vec2 d = best.b - best.a;
+    auto side = [&](const Vec2& p) { return d.x() * (p - best.a).y() - d.y() * (p - best.a).x(); };
+    const Vec2 a_lo = geometry::point_at_arclength(all[ca], pa.arclength - half);
+    const Vec2 a_hi = geometry::point_at_arclength(all[ca], pa.arclength + half);
+    std::vector<Curve> next;
+    std::vector<Curve> new_loops = loops;
+    Vec2 b_lo, b_hi;
+    std::size_t cb = 0;
+    geometry::PolylinePoint pb;
+    if (best.to_boundary) {
+      auto found = locate_on(best.b, true);
+      cb = found.first;
+      pb = found.second;
+      const double L_b = geometry::curve_length(all[cb]);
+      b_lo = geometry::point_at_arclength(all[cb], pb.arclength - half);
+      b_hi = geometry::point_at_arclength(all[cb], pb.arclength + half);
+      (void)L_b;
+    } else {
+      auto found = locate_on(best.b, false);
+      cb = found.first;
+      pb = found.second;
+      b_lo = geometry::point_at_arclength(all[cb], pb.arclength - half);
+      b_hi = geometry::point_at_arclength(all[cb], pb.arclength + half);
+    }
+    // Rebuild the curve list.
+    for (std::size_t i = 0; i < all.size(); ++i) {
+      if (i == ca || (!best.to_boundary && i == cb)) {
+        if (i == ca && i == cb) {
+          // Both ends of the gap on one curve: cut both intervals (in arclength order).
+          std::vector<Curve> first = cut_interval(all[i], pa.arclength - half, pa.arclength + half);
+          for (Curve& piece : first) {
+            const geometry::PolylinePoint q = geometry::closest_point(piece, best.b);
+            if (q.distance < 1e-6 * spacing + 1e-9 && piece.points.size() >= 2) {
+              auto more = cut_interval(piece, q.arclength - half, q.arclength + half);
+              for (auto& mm : more) next.push_back(std::move(mm));
+            } else {
+              next.push_back(std::move(piece));
+            }
+          }
+          continue;
+        }
+        const double s = i == ca ? pa.arclength : pb.arclength;
+        for (Curve& piece : cut_interval(all[i], s - half, s + half)) next.push_back(std::move(piece));
+        continue;
+      }
+      if (i < loops.size()) continue;  // loops are re-added below
+      next.push_back(all[i]);
+    }
+    if (best.to_boundary) {
+      // Insert b_lo, b_hi into the boundary loop (as vertices) instead of cutting it.
+      Curve& L = new_loops[cb];
+      for (const Vec2& q : {b_lo, b_hi}) {
+        const geometry::PolylinePoint at = geometry::closest_point(L, q);
+        if ((L.points[static_cast<std::size_t>(at.segment)] - q).norm() < 1e-9 ||
+            (L.points[(static_cast<std::size_t>(at.segment) + 1) % L.points.size()] - q).norm() < 1e-9) {
+          continue;
+        }
+        L.points.insert(L.points.begin() + at.segment + 1, at.point);
+        L.fixed.insert(L.fixed.begin() + at.segment + 1, 1);
+      }
+      b_lo = geometry::closest_point(new_loops[cb], b_lo).point;
+      b_hi = geometry::closest_point(new_loops[cb], b_hi).point;
+    }
+    Curve c1, c2;
+    const bool same = (side(a_lo) > 0) == (side(b_lo) > 0);
+    c1.points = {a_lo, same ? b_lo : b_hi};
+    c2.points = {a_hi, same ? b_hi : b_lo};
+    next.push_back(c1);
+    next.push_back(c2);
+    std::vector<Curve> merged = new_loops;
+    merged.insert(merged.end(), next.begin(), next.end());
+    if (!geometry::find_crossings(merged).empty()) {
+      // Fall back: fuse the channel rather than make a crossing.
+      for (std::size_t r = 0; r < nr; ++r) {
+        if (sealed[r]) {
+          extra_fused.push_back(regions[r].seed);
+          ++rep.channels_fused;
+        }
+      }
+      break;
+    }
+    loops = new_loops;
+    all = std::move(merged);
+    rep.gaps.push_back({0.5 * (best.a.x() + best.b.x()), 0.5 * (best.a.y() + best.b.y())});
+    ++rep.loops_broken;
+    cl = classify(to_layout(all));
+  }
+
+  sheet::Layout layout = to_layout(all);
+  for (std::size_t r = 0; r < cl.seg.regions.size(); ++r) {
+    const auto& R = cl.seg.regions[r];
+    if (cl.kind[r] == RKind::Wall) {
+      layout.fused_seeds.push_back(R.seed);
+      ++rep.wall_regions;
+    } else if (cl.kind[r] == RKind::Tube) {
+      if (too_small(R)) {
+        layout.fused_seeds.push_back(R.seed);
+        ++rep.channels_fused;
+      } else {
+        ++rep.channels;
+      }
+    }
+  }
+  for (const Vec2& p : extra_fused) {
+    if (std::find(layout.fused_seeds.begin(), layout.fused_seeds.end(), p) == layout.fused_seeds.end()) layout.fused_seeds.push_back(p);
+  }
+  rep.walls = static_cast<int>(layout.walls.size());
+  rep.t_regions = sw.seconds() - rep.t_fields - rep.t_stripes - rep.t_contours - rep.t_cleanup;
+
+  // --- 6. mesh and lift ------------------------------------------------------------------------------------
+  phase("mesh");
+  sheet::MeshingOptions mo;
+  mo.max_area_mm2 = cfg["meshing"]["max_area_mm2"].get<double>() > 0 ? cfg["meshing"]["max_area_mm2"].get<double>() : spacing * spacing / 50.0;
+  mo.min_angle_deg = cfg["meshing"]["min_angle_deg"].get<double>();
+  mo.wall_interior_vertices = cfg["meshing"]["wall_interior_vertices"].get<bool>();
+  mo.wall_min_angle = cfg["meshing"]["wall_min_angle"].get<bool>();
+  mo.spurious_edge_min_rel_length = cfg["meshing"]["spurious_edge_min_rel_length"].get<double>();
+  res.sheet = sheet::mesh_layout(layout, mo);
+  const double t_before_mesh = rep.t_fields + rep.t_stripes + rep.t_contours + rep.t_cleanup + rep.t_regions;
+  rep.t_mesh = sw.seconds() - t_before_mesh;
+
+  phase("lift");
+  {
+    geometry::TriangleLocator flat_loc(in.uv, F);
+    res.lifted.resize(res.sheet.num_vertices(), 3);
+    for (Index v = 0; v < res.sheet.num_vertices(); ++v) {
+      const geometry::Location L = flat_loc.locate(res.sheet.V.row(v));
+      Vec3 p = Vec3::Zero();
+      for (int k = 0; k < 3; ++k) p += L.bary[k] * in.target_V.row(F(L.face, k)).transpose();
+      res.lifted.row(v) = p.transpose();
+    }
+  }
+  rep.t_lift = sw.seconds() - t_before_mesh - rep.t_mesh;
+
+  // --- 7. checks -------------------------------------------------------------------------------------------
+  phase("checks");
+  {
+    const sheet::SheetMesh& S = res.sheet;
+    rep.sheet_vertices = S.num_vertices();
+    rep.sheet_faces = S.num_faces();
+    double min_t = 180, min_w = 180, area = 0, wall_area = 0;
+    for (Index f = 0; f < S.num_faces(); ++f) {
+      const Vec2 p[3] = {S.V.row(S.F(f, 0)), S.V.row(S.F(f, 1)), S.V.row(S.F(f, 2))};
+      double amin = 180;
+      for (int k = 0; k < 3; ++k) {
+        const Vec2 u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
+        amin = std::min(amin, std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180 / kPi);
+      }
+      const double A = tri_area(p[0], p[1], p[2]);
+      area += A;
+      if (S.is_wall_face(f)) {
+        ++rep.wall_faces;
+        wall_area += A;
+        min_w = std::min(min_w, amin);
+      } else {
+        min_t = std::min(min_t, amin);
+      }
+    }
+    rep.min_angle_tube_deg = min_t;
+    rep.min_angle_wall_deg = min_w;
+    rep.wall_area_fraction = area > 0 ? wall_area / area : 0;
+    // Channels: components of tube faces through shared edges; fed when one has a vertex on the boundary.
+    const mesh::MeshEdges E = mesh::mesh_edges(S.F);
+    std::vector<char> on_boundary(static_cast<std::size_t>(S.num_vertices()), 0);
+    for (Index e = 0; e < E.size(); ++e) {
+      if (E.is_boundary(e)) on_boundary[static_cast<std::size_t>(E.vertices[e][0])] = on_boundary[static_cast<std::size_t>(E.vertices[e][1])] = 1;
+    }
+    std::vector<int> comp(static_cast<std::size_t>(S.num_faces()), -1);
+    std::vector<std::vector<int>> face_nb(static_cast<std::size_t>(S.num_faces()));
+    for (Index e = 0; e < E.size(); ++e) {
+      const auto& fs = E.faces[e];
+      if (fs.size() == 2 && !S.is_wall_face(fs[0]) && !S.is_wall_face(fs[1])) {
+        face_nb[static_cast<std::size_t>(fs[0])].push_back(fs[1]);
+        face_nb[static_cast<std::size_t>(fs[1])].push_back(fs[0]);
+      }
+    }
+    for (Index f0 = 0; f0 < S.num_faces(); ++f0) {
+      if (S.is_wall_face(f0) || comp[static_cast<std::size_t>(f0)] >= 0) continue;
+      const int id = rep.sheet_channels++;
+      bool fed_c = false;
+      std::vector<Index> stack{f0};
+      comp[static_cast<std::size_t>(f0)] = id;
+      while (!stack.empty()) {
+        const Index f = stack.back();
+        stack.pop_back();
+        for (int k = 0; k < 3; ++k) fed_c = fed_c || on_boundary[static_cast<std::size_t>(S.F(f, k))];
+        for (int g : face_nb[static_cast<std::size_t>(f)]) {
+          if (comp[static_cast<std::size_t>(g)] < 0) {
+            comp[static_cast<std::size_t>(g)] = id;
+            stack.push_back(g);
+          }
+        }
+      }
+      rep.sheet_channels_fed += fed_c;
+    }
+    // Wall fraction per cell against what sigma_0 asks for there.
+    const double cell = cfg["check"]["cell_spacings"].get<double>() * spacing;
+    const double cover = cfg["check"]["min_cell_coverage"].get<double>();
+    Eigen::AlignedBox2d box;
+    for (Index v = 0; v < S.num_vertices(); ++v) box.extend(Vec2(S.V.row(v)));
+    const long nx = static_cast<long>(box.sizes().x() / cell) + 1, ny = static_cast<long>(box.sizes().y() / cell) + 1;
+    std::vector<double> a_all(static_cast<std::size_t>(nx * ny), 0), a_wall(a_all.size(), 0), a_ask(a_all.size(), 0), a_sm(a_all.size(), 0);
+    auto cell_of = [&](const Vec2& p) {
+      const long ix = std::clamp(static_cast<long>((p.x() - box.min().x()) / cell), 0L, nx - 1);
+      const long iy = std::clamp(static_cast<long>((p.y() - box.min().y()) / cell), 0L, ny - 1);
+      return static_cast<std::size_t>(iy * nx + ix);
+    };
+    for (Index f = 0; f < S.num_faces(); ++f) {
+      const Vec2 p[3] = {S.V.row(S.F(f, 0)), S.V.row(S.F(f, 1)), S.V.row(S.F(f, 2))};
+      const double A = tri_area(p[0], p[1], p[2]);
+      const std::size_t c = cell_of((p[0] + p[1] + p[2]) / 3.0);
+      a_all[c] += A;
+      if (S.is_wall_face(f)) a_wall[c] += A;
+    }
+    double ask_total = 0, sm_total = 0;
+    for (Index f = 0; f < sm.F.rows(); ++f) {
+      const Vec2 p[3] = {sm.V.row(sm.F(f, 0)), sm.V.row(sm.F(f, 1)), sm.V.row(sm.F(f, 2))};
+      const double A = tri_area(p[0], p[1], p[2]);
+      const double c = (cw[sm.F(f, 0)] + cw[sm.F(f, 1)] + cw[sm.F(f, 2)]) / 3.0;
+      const std::size_t k = cell_of((p[0] + p[1] + p[2]) / 3.0);
+      a_ask[k] += A * c / (2 * kPi);
+      a_sm[k] += A;
+      ask_total += A * c / (2 * kPi);
+      sm_total += A;
+    }
+    rep.wall_fraction_asked = sm_total > 0 ? ask_total / sm_total : 0;
+    double sum_dev = 0;
+    for (std::size_t c = 0; c < a_all.size(); ++c) {
+      if (a_all[c] < cover * cell * cell || a_sm[c] <= 0) continue;
+      const double got = a_wall[c] / a_all[c], want = a_ask[c] / a_sm[c];
+      const double dev = std::abs(got - want) / want;
+      ++rep.fraction_cells;
+      rep.fraction_cells_within_10pct += dev <= 0.1;
+      rep.fraction_max_rel_dev = std::max(rep.fraction_max_rel_dev, dev);
+      sum_dev += dev;
+    }
+    rep.fraction_mean_rel_dev = rep.fraction_cells > 0 ? sum_dev / rep.fraction_cells : 0;
+  }
+  rep.t_checks = sw.seconds() - t_before_mesh - rep.t_mesh - rep.t_lift;
+  res.layout = std::move(layout);
+  return res;
+}
+
+}  // namespace inflatable::trace

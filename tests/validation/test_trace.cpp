@@ -1,0 +1,118 @@
+// Tracing against what the method must give: a rectangle with a constant direction and stretch traces
+// straight parallel walls at the configured spacing and the wall width sigma_0 asks for; a radial field
+// on a disk (a forced singularity) traces concentric rings whose sealed channels are all opened to the
+// boundary.
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "../support/disk_mesh.hpp"
+#include "../support/test_meshes.hpp"
+#include "inflatable/core/config.hpp"
+#include "inflatable/geometry/triangle_locator.hpp"
+#include "inflatable/trace/stripes.hpp"
+#include "inflatable/trace/trace.hpp"
+
+using namespace inflatable;
+
+namespace {
+
+Json trace_config(const Json& user = Json::object()) {
+  return resolve_config(trace::default_config(), user, trace::config_rules(), "test");
+}
+
+}  // namespace
+
+TEST_CASE("trace: constant direction and stretch give straight parallel walls", "[validation][trace]") {
+  const double W = 300, H = 200, sigma = 1.45, spacing = 20;
+  // Flat grid with ~6 mm edges; the target is the flat sheet contracted by 1/sigma across the channels (x).
+  const auto g = testing::grid(51, 35);
+  trace::TraceInput in;
+  in.F = g.F;
+  in.uv.resize(g.V.rows(), 2);
+  in.target_V.resize(g.V.rows(), 3);
+  for (Index v = 0; v < g.V.rows(); ++v) {
+    const double x = g.V(v, 0) * W / 50, y = g.V(v, 1) * H / 34;
+    in.uv.row(v) << x, y;
+    in.target_V.row(v) << x / sigma, y, 0.0;
+  }
+  in.spacing_mm = spacing;
+  in.source = "rectangle";
+  const trace::TraceResult r = trace::run_trace(in, trace_config());
+  const auto& t = r.report;
+  CHECK(t.field_singularities == 0);
+  CHECK(t.stripe_forks == 0);
+  CHECK(t.loops_broken == 0);
+  // Walls spanning the height: x positions of the contour lines along y = H/2.
+  std::vector<double> xs;
+  for (const auto& w : r.layout.walls) {
+    if (w.closed) continue;
+    double lo = 1e9, hi = -1e9, xmin = 1e9, xmax = -1e9;
+    for (const Vec2& p : w.points) {
+      lo = std::min(lo, p.y());
+      hi = std::max(hi, p.y());
+      xmin = std::min(xmin, p.x());
+      xmax = std::max(xmax, p.x());
+    }
+    if (lo > 1e-6 || hi < H - 1e-6) continue;  // not spanning
+    CHECK(xmax - xmin < 0.05);                  // straight and parallel to y
+    xs.push_back(0.5 * (xmin + xmax));
+  }
+  std::sort(xs.begin(), xs.end());
+  REQUIRE(xs.size() >= 20);
+  // Which gaps between consecutive lines are walls: look the midpoint up in the sheet mesh.
+  geometry::TriangleLocator loc(r.sheet.V, r.sheet.F);
+  std::vector<double> centres, widths;
+  for (std::size_t i = 0; i + 1 < xs.size(); ++i) {
+    const geometry::Location L = loc.locate(Vec2(0.5 * (xs[i] + xs[i + 1]), 0.5 * H));
+    if (!r.sheet.is_wall_face(L.face)) continue;
+    centres.push_back(0.5 * (xs[i] + xs[i + 1]));
+    widths.push_back(xs[i + 1] - xs[i]);
+  }
+  REQUIRE(centres.size() >= 10);
+  const double want_width = trace::canonical_wall_width(sigma) / (2 * M_PI) * spacing;
+  double max_sp = 0, max_w = 0;
+  for (std::size_t i = 0; i + 1 < centres.size(); ++i) max_sp = std::max(max_sp, std::abs(centres[i + 1] - centres[i] - spacing) / spacing);
+  for (double w : widths) max_w = std::max(max_w, std::abs(w - want_width) / want_width);
+  std::printf("[trace rectangle] %zu walls, spacing max rel dev %.4f, width %.3f mm (want %.3f), max rel dev %.4f, "
+              "sheet %lld faces, min tube angle %.1f deg, wall fraction %.4f (asked %.4f)\n",
+              centres.size(), max_sp, widths.empty() ? 0.0 : widths[0], want_width, max_w,
+              static_cast<long long>(t.sheet_faces), t.min_angle_tube_deg, t.wall_area_fraction, t.wall_fraction_asked);
+  CHECK(max_sp <= 0.02);
+  CHECK(max_w <= 0.05);
+  CHECK(t.sheet_channels == t.sheet_channels_fed);
+  CHECK(t.min_angle_tube_deg >= 20.0 - 1e-6);
+}
+
+TEST_CASE("trace: a radial field on a disk (forced singularity) traces and opens every ring", "[validation][trace]") {
+  // Flat disk of radius 150 mm; target radius r = 150 (R/150)^(2/3): the flat map R ~ r^1.5 stretches
+  // radially more than tangentially, so u0 is radial and the walls are concentric circles.
+  const auto d = testing::ring_disk(150.0, 30);
+  trace::TraceInput in;
+  in.F = d.F;
+  in.uv = d.V.leftCols(2);
+  in.target_V.resize(d.V.rows(), 3);
+  for (Index v = 0; v < d.V.rows(); ++v) {
+    const Vec2 p = in.uv.row(v);
+    const double R = p.norm();
+    const double r = R > 0 ? 150.0 * std::pow(R / 150.0, 2.0 / 3.0) : 0.0;
+    const Vec2 q = R > 0 ? Vec2(p * (r / R)) : Vec2::Zero();
+    in.target_V.row(v) << q.x(), q.y(), 0.0;
+  }
+  in.spacing_mm = 20;
+  in.source = "radial disk";
+  const trace::TraceResult r = trace::run_trace(in, trace_config());
+  const auto& t = r.report;
+  std::printf("[trace radial] singular points %d, stripe forks %d, contours %d (%d closed), loops broken %d, "
+              "channels %d (fed %d), fused %d, sheet %lld faces\n",
+              t.field_singularities, t.stripe_forks, t.contours, t.contours_closed, t.loops_broken, t.sheet_channels,
+              t.sheet_channels_fed, t.channels_fused, static_cast<long long>(t.sheet_faces));
+  CHECK(t.field_singularities + t.stripe_forks >= 1);
+  CHECK(t.contours_closed >= 4);
+  CHECK(t.loops_broken >= 3);
+  CHECK(t.sheet_channels >= 1);
+  CHECK(t.sheet_channels == t.sheet_channels_fed);
+}
