@@ -130,6 +130,7 @@ int run(const TraceArgs& a) {
                    {"closed", t.contours_closed},
                    {"dropped_short", t.contours_dropped},
                    {"ends_trimmed", t.ends_trimmed},
+                   {"curves_with_corners_blunted", t.corners_blunted},
                    {"points_traced", t.points_before},
                    {"points_kept", t.points_after},
                    {"points_removed_near_curves", t.points_removed_near_curves},

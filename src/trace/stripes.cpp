@@ -182,7 +182,7 @@ StripeField solve_stripes(const StripeMesh& m, const StripeOptions& o) {
 
   // A + eps M, eps tiny against lambda^2 (the eigenvalues of a well-resolved pattern are O(lambda^2) and
   // smaller); raised if round-off makes the factorization fail.
-  solve::CholmodSolver chol(solve::CholmodSolver::Ordering::Metis);
+  solve::CholmodSolver chol(o.ordering);
   chol.analyze(sys.pattern);
   std::vector<double> shifted;
   double eps = 1e-8 * f.lambda * f.lambda;
@@ -196,6 +196,8 @@ StripeField solve_stripes(const StripeMesh& m, const StripeOptions& o) {
   }
   if (!ok) throw_internal("stripes: the stripe energy matrix could not be factorized");
   f.seconds_factorization = sw.seconds() - f.seconds_assembly;
+  spdlog::debug("stripes: assembly {:.3f} s, ordering + factorization {:.3f} s ({}), factor nnz {:.0f}", f.seconds_assembly,
+                f.seconds_factorization, chol.ordering_name(), chol.factor_nnz());
 
   VecX Mdiag(2 * n);
   for (Index v = 0; v < n; ++v) Mdiag[2 * v] = Mdiag[2 * v + 1] = f.mass[v];
@@ -212,6 +214,8 @@ StripeField solve_stripes(const StripeMesh& m, const StripeOptions& o) {
     x = y / mnorm(y);
     solve::symmetric_multiply(sys.pattern, sys.values, x, Ax);
     mu = x.dot(Ax);
+    spdlog::debug("stripes: inverse iteration {:3d}  mu {:.12e}  residual {:.3e}", it, mu,
+                  (Ax - mu * Mdiag.cwiseProduct(x)).norm() / (f.lambda * f.lambda * Mdiag.cwiseProduct(x).norm()));
     if (it > 2 && std::abs(mu - mu_prev) <= o.tolerance * std::abs(mu) + 1e-14 * f.lambda * f.lambda) {
       ++it;
       break;

@@ -30,9 +30,10 @@ using geometry::Curve;
 
 const Json& default_config() {
   static const Json j = Json::parse(R"({
-    "stripes": {"spacing_mm": 0, "samples_per_period": 8, "max_iterations": 60, "tolerance": 1e-10, "seed": 1234567},
+    "stripes": {"spacing_mm": 0, "samples_per_period": 8, "max_iterations": 60, "tolerance": 1e-10, "seed": 1234567,
+                "ordering": "amd"},
     "contours": {"resolution_mm": 0.4},
-    "cleanup": {"min_contour_length_mm": 10, "glancing_angle_deg": 25, "trim_distance_fraction": 0.2,
+    "cleanup": {"min_contour_length_mm": 10, "glancing_angle_deg": 45, "min_corner_angle_deg": 30, "trim_distance_fraction": 0.2,
                 "edge_length_mm": 4, "tolerance_mm": 0.1, "merge_distance_fraction": 0.05,
                 "boundary_snap_fraction": 0},
     "loops": {"break": true, "gap_width_fraction": 0.3, "min_channel_area_fraction": 0.25,
@@ -51,9 +52,11 @@ const std::vector<ConfigRule>& config_rules() {
       {"/stripes/max_iterations", T::Integer, 1, 1e6, false, {}, "inverse-power iterations of the stripe eigenproblem at most"},
       {"/stripes/tolerance", T::Number, 0, 1, false, {}, "stop the iterations when the eigenvalue estimate changes by less than this (relative)"},
       {"/stripes/seed", T::Integer, 0, 4294967295.0, false, {}, "seed of the random start vector (the result is deterministic for a seed)"},
+      {"/stripes/ordering", T::String, 0, 0, false, {"amd", "metis", "nesdis", "auto"}, "fill-reducing ordering of the stripe system's factorization"},
       {"/contours/resolution_mm", T::Number, 0, 1e3, true, {}, "sample spacing of the wall distance near the walls (mm)"},
       {"/cleanup/min_contour_length_mm", T::Number, 0, 1e6, false, {}, "drop wall contours shorter than this (mm)"},
       {"/cleanup/glancing_angle_deg", T::Number, 0, 90, false, {}, "trim wall ends meeting the sheet boundary at a smaller angle (deg; 0 = off)"},
+      {"/cleanup/min_corner_angle_deg", T::Number, 0, 90, false, {}, "blunt sharper corners of the curves (wall tips at stripe forks) by cutting them off (deg; 0 = off)"},
       {"/cleanup/trim_distance_fraction", T::Number, 0, 10, true, {}, "a trimmed end leaves the curve where it is this x spacing away from the boundary and runs straight to it"},
       {"/cleanup/edge_length_mm", T::Number, 0, 1e6, true, {}, "longest segment of the output curves (mm)"},
       {"/cleanup/tolerance_mm", T::Number, 0, 1e6, true, {}, "largest distance of the output curves from the traced zero set (mm)"},
@@ -132,6 +135,22 @@ struct Boundary {
     return best;
   }
 };
+
+// Proper or touching intersection of segments ab and pq (shared endpoints do not count).
+bool segments_cross(const Vec2& a, const Vec2& b, const Vec2& p, const Vec2& q) {
+  if (a == p || a == q || b == p || b == q) return false;
+  auto orient = [](const Vec2& x, const Vec2& y, const Vec2& z) {
+    const double v = (y - x).x() * (z - x).y() - (y - x).y() * (z - x).x();
+    return (v > 0) - (v < 0);
+  };
+  const int o1 = orient(a, b, p), o2 = orient(a, b, q), o3 = orient(p, q, a), o4 = orient(p, q, b);
+  if (o1 != o2 && o3 != o4) return true;
+  auto on = [](const Vec2& x, const Vec2& y, const Vec2& z) {  // z on segment xy, given collinear
+    return std::min(x.x(), y.x()) <= z.x() && z.x() <= std::max(x.x(), y.x()) && std::min(x.y(), y.y()) <= z.y() &&
+           z.y() <= std::max(x.y(), y.y());
+  };
+  return (o1 == 0 && on(a, b, p)) || (o2 == 0 && on(a, b, q)) || (o3 == 0 && on(p, q, a)) || (o4 == 0 && on(p, q, b));
+}
 
 // Replaces the interval [s0, s1] (arclength; for a closed curve taken modulo the length, s0 < s1 < s0 + L)
 // of a curve by nothing: returns the remaining pieces (open), each with at least 2 points.
@@ -278,6 +297,11 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   so.max_iterations = cfg["stripes"]["max_iterations"].get<int>();
   so.tolerance = cfg["stripes"]["tolerance"].get<double>();
   so.seed = cfg["stripes"]["seed"].get<unsigned>();
+  {
+    const std::string o = cfg["stripes"]["ordering"].get<std::string>();
+    using O = solve::CholmodSolver::Ordering;
+    so.ordering = o == "metis" ? O::Metis : o == "nesdis" ? O::Nesdis : o == "auto" ? O::Auto : O::Amd;
+  }
   const StripeField sf = solve_stripes(sm, so);
   rep.stripe_iterations = sf.iterations;
   rep.stripe_eigenvalue = sf.eigenvalue;
@@ -416,6 +440,19 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
               break;
             }
           }
+          // The straight end must not cross another curve.
+          auto crosses_others = [&](const Vec2& a, const Vec2& b) {
+            for (std::size_t cj = 0; cj < curves.size(); ++cj) {
+              if (cj == ci) continue;
+              const auto& P = curves[cj].points;
+              const std::size_t n = P.size(), m = curves[cj].closed ? n : n - 1;
+              for (std::size_t i = 0; i < m; ++i) {
+                if (segments_cross(a, b, P[i], P[(i + 1) % n])) return true;
+              }
+            }
+            return false;
+          };
+          if (k > 0 && crosses_others(boundary.closest(c.points[k]).point, c.points[k])) k = 0;
           if (k > 0) {
             const BoundaryPoint q = boundary.closest(c.points[k]);
             std::vector<Vec2> pts{q.point};
@@ -481,6 +518,57 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   rep.crossing_repairs = sst.crossing_repairs;
   const double merge = cfg["cleanup"]["merge_distance_fraction"].get<double>() * spacing;
   if (merge > 0) rep.points_removed_near_curves = geometry::remove_points_near_other_curves(all, merge);
+  // Blunt sharp corners (wedge-shaped wall tips would force triangles with the tip's angle): a vertex whose
+  // segments meet at less than the bound is replaced by two points on its segments. Reverted for a curve if
+  // it would make a crossing.
+  const double corner = cfg["cleanup"]["min_corner_angle_deg"].get<double>() * kPi / 180.0;
+  if (corner > 0) {
+    std::vector<Curve> before = all;
+    std::vector<char> changed(all.size(), 0);
+    for (std::size_t ci = loops.size(); ci < all.size(); ++ci) {
+      Curve& c = all[ci];
+      const std::size_t n = c.points.size();
+      if (n < 3) continue;
+      std::vector<Vec2> out;
+      std::vector<char> fx;
+      for (std::size_t i = 0; i < n; ++i) {
+        const bool interior = c.closed || (i > 0 && i + 1 < n);
+        const bool fixed_pt = !c.fixed.empty() && c.fixed[i];
+        if (interior && !fixed_pt) {
+          const Vec2 a = c.points[(i + n - 1) % n], b = c.points[i], d = c.points[(i + 1) % n];
+          const Vec2 u = a - b, v = d - b;
+          const double ang = std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v));
+          if (ang < corner && u.norm() > 0 && v.norm() > 0) {
+            const double r = std::min({0.4 * u.norm(), 0.4 * v.norm(), 0.1 * spacing});
+            out.push_back(b + r * u.normalized());
+            out.push_back(b + r * v.normalized());
+            fx.push_back(0);
+            fx.push_back(0);
+            changed[ci] = 1;
+            continue;
+          }
+        }
+        out.push_back(c.points[i]);
+        fx.push_back(fixed_pt ? 1 : 0);
+      }
+      c.points = std::move(out);
+      if (!c.fixed.empty()) c.fixed = std::move(fx);
+    }
+    for (int pass = 0; pass < 3; ++pass) {
+      const auto bad = geometry::find_crossings(all);
+      if (bad.empty()) break;
+      for (const auto& pr : bad) {
+        for (const auto& sref : {pr.first, pr.second}) {
+          const std::size_t ci = static_cast<std::size_t>(sref.curve);
+          if (changed[ci]) {
+            all[ci] = before[ci];
+            changed[ci] = 0;
+          }
+        }
+      }
+    }
+    for (char ch : changed) rep.corners_blunted += ch;
+  }
   {
     const auto bad = geometry::find_crossings(all);
     if (!bad.empty()) {
@@ -588,13 +676,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
         const std::size_t n = c.points.size(), m = c.closed ? n : n - 1;
         for (std::size_t i = 0; i < m; ++i) {
           const Vec2 p = c.points[i], q = c.points[(i + 1) % n];
-          auto orient = [](const Vec2& x, const Vec2& y, const Vec2& z) {
-            const double v = (y - x).x() * (z - x).y() - (y - x).y() * (z - x).x();
-            return (v > 0) - (v < 0);
-          };
-          if (p == a || p == b || q == a || q == b) continue;
-          const int o1 = orient(a, b, p), o2 = orient(a, b, q), o3 = orient(p, q, a), o4 = orient(p, q, b);
-          if (o1 != o2 && o3 != o4) return true;
+          if (segments_cross(a, b, p, q)) return true;
         }
       }
       return false;
@@ -874,6 +956,12 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       if (a_all[c] < cover * cell * cell || a_sm[c] <= 0) continue;
       const double got = a_wall[c] / a_all[c], want = a_ask[c] / a_sm[c];
       const double dev = std::abs(got - want) / want;
+      if (dev > 0.1) {
+        spdlog::debug("wall-fraction cell at ({:.1f}, {:.1f}): walls {:.4f} of the area, sigma_0 asks {:.4f} ({:+.1f} %)",
+                      box.min().x() + (static_cast<double>(c % static_cast<std::size_t>(nx)) + 0.5) * cell,
+                      box.min().y() + (static_cast<double>(c / static_cast<std::size_t>(nx)) + 0.5) * cell, got, want,
+                      100 * (got - want) / want);
+      }
       ++rep.fraction_cells;
       rep.fraction_cells_within_10pct += dev <= 0.1;
       rep.fraction_max_rel_dev = std::max(rep.fraction_max_rel_dev, dev);

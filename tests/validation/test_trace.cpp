@@ -1,7 +1,7 @@
 // Tracing against what the method must give: a rectangle with a constant direction and stretch traces
 // straight parallel walls at the configured spacing and the wall width sigma_0 asks for; a radial field
 // on a disk (a forced singularity) traces concentric rings whose sealed channels are all opened to the
-// boundary.
+// boundary; Lilium flattened at 300 mm traces into fed channels on a quality sheet.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -9,9 +9,14 @@
 #include <cstdio>
 #include <vector>
 
+#include <Eigen/Geometry>
+
 #include "../support/disk_mesh.hpp"
+#include "../support/sample_paths.hpp"
 #include "../support/test_meshes.hpp"
 #include "inflatable/core/config.hpp"
+#include "inflatable/flatten/flatten.hpp"
+#include "inflatable/mesh/mesh_io.hpp"
 #include "inflatable/geometry/triangle_locator.hpp"
 #include "inflatable/trace/stripes.hpp"
 #include "inflatable/trace/trace.hpp"
@@ -115,4 +120,44 @@ TEST_CASE("trace: a radial field on a disk (forced singularity) traces and opens
   CHECK(t.loops_broken >= 3);
   CHECK(t.sheet_channels >= 1);
   CHECK(t.sheet_channels == t.sheet_channels_fed);
+}
+
+TEST_CASE("trace: Lilium (flattened at 300 mm) gives fed channels, a quality sheet and the asked wall fraction",
+          "[validation][trace][lilium]") {
+  const mesh::TriMesh lilium = mesh::read_mesh(testing::shared_data("lilium.obj"));
+  Json fuser;
+  fuser["target"]["size_mm"] = 300.0;
+  const Json fcfg = resolve_config(flatten::default_config(), fuser, flatten::config_rules(), "test");
+  const flatten::FlattenResult f = flatten::run_flatten(lilium.V, lilium.F, "lilium.obj", fcfg);
+  trace::TraceInput in;
+  in.target_V = f.V;
+  in.F = f.F;
+  in.uv = f.uv;
+  in.spacing_mm = f.channels.spacing_mm;
+  in.sigma_min = f.range.sigma_min;
+  in.sigma_max = f.range.sigma_max;
+  in.source = "lilium";
+  const trace::TraceResult r = trace::run_trace(in, trace_config());
+  const auto& t = r.report;
+  std::printf("[trace lilium] %d walls, %d channels (%d fed), %d loops broken, singular points %d, forks %d, "
+              "min angle tube %.2f wall %.2f deg, wall fraction %.4f (asked %.4f), cells within 10 %%: %d of %d "
+              "(max dev %.3f), stripes %.2f s, total %.2f s\n",
+              t.walls, t.sheet_channels, t.sheet_channels_fed, t.loops_broken, t.field_singularities, t.stripe_forks,
+              t.min_angle_tube_deg, t.min_angle_wall_deg, t.wall_area_fraction, t.wall_fraction_asked,
+              t.fraction_cells_within_10pct, t.fraction_cells, t.fraction_max_rel_dev, t.t_stripes,
+              t.t_fields + t.t_stripes + t.t_contours + t.t_cleanup + t.t_regions + t.t_mesh + t.t_lift + t.t_checks);
+  CHECK(t.sheet_channels >= 10);
+  CHECK(t.sheet_channels == t.sheet_channels_fed);
+  CHECK(t.min_angle_tube_deg >= 20.0 - 1e-6);
+  CHECK(t.min_angle_wall_deg >= 20.0 - 1e-6);
+  CHECK(std::abs(t.wall_area_fraction - t.wall_fraction_asked) <= 0.03 * t.wall_fraction_asked);
+  CHECK(t.fraction_cells >= 20);
+  CHECK(t.fraction_cells_within_10pct >= 0.9 * t.fraction_cells);
+  CHECK(t.fraction_max_rel_dev <= 0.15);
+  // The lifted sheet covers the target: equal bounding boxes to within a few mm.
+  Eigen::AlignedBox3d bt, bl;
+  for (Index v = 0; v < f.V.rows(); ++v) bt.extend(Vec3(f.V.row(v)));
+  for (Index v = 0; v < r.lifted.rows(); ++v) bl.extend(Vec3(r.lifted.row(v)));
+  CHECK((bt.min() - bl.min()).norm() < 5.0);
+  CHECK((bt.max() - bl.max()).norm() < 5.0);
 }

@@ -28,6 +28,7 @@
 
 #include "inflatable/core/types.hpp"
 #include "inflatable/mesh/mesh_topology.hpp"
+#include "inflatable/solve/cholmod.hpp"
 #include "inflatable/solve/sparse.hpp"
 
 namespace inflatable::trace {
@@ -44,6 +45,7 @@ struct StripeOptions {
   int max_iterations = 60;    // inverse iterations
   double tolerance = 1e-10;   // stop when the Rayleigh quotient changes by less than tol * |mu| + 1e-14
   unsigned seed = 1234567;    // random start vector
+  solve::CholmodSolver::Ordering ordering = solve::CholmodSolver::Ordering::Amd;
 };
 
 struct StripeField {
