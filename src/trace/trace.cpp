@@ -709,18 +709,17 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     }
     // Cut the gap: find the curves through a and b (closest points), remove +-gap/2 around them and join
     // the cut ends on either side of ab by straight connectors.
-    auto locate_on = [&](const Vec2& p, bool allow_boundary) {
-      std::pair<std::size_t, geometry::PolylinePoint> bestp{0, {}};
-      bestp.second.distance = std::numeric_limits<double>::infinity();
-      for (std::size_t i = allow_boundary ? 0 : loops.size(); i < all.size(); ++i) {
-        if (!allow_boundary && i < loops.size()) continue;
-        if (allow_boundary && i >= loops.size()) continue;
+    // The curve (among all[from, to)) passing closest to p.
+    auto locate_on = [&](const Vec2& p, std::size_t from, std::size_t to) {
+      std::pair<std::size_t, geometry::PolylinePoint> found{from, {}};
+      found.second.distance = std::numeric_limits<double>::infinity();
+      for (std::size_t i = from; i < to; ++i) {
         const geometry::PolylinePoint q = geometry::closest_point(all[i], p);
-        if (q.distance < bestp.second.distance) bestp = {i, q};
+        if (q.distance < found.second.distance) found = {i, q};
       }
-      return bestp;
+      return found;
     };
-    const auto [ca, pa] = locate_on(best.a, false);
+    const auto [ca, pa] = locate_on(best.a, loops.size(), all.size());
     const double L_a = geometry::curve_length(all[ca]);
     double half = 0.5 * gap;
     if (!all[ca].closed) half = std::min({half, 0.45 * pa.arclength, 0.45 * (L_a - pa.arclength)});
@@ -734,16 +733,8 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     Vec2 b_lo, b_hi;
     std::size_t cb = 0;
     geometry::PolylinePoint pb;
-    if (best.to_boundary) {
-      auto found = locate_on(best.b, true);
-      cb = found.first;
-      pb = found.second;
-      const double L_b = geometry::curve_length(all[cb]);
-      b_lo = geometry::point_at_arclength(all[cb], pb.arclength - half);
-      b_hi = geometry::point_at_arclength(all[cb], pb.arclength + half);
-      (void)L_b;
-    } else {
-      auto found = locate_on(best.b, false);
+    {
+      const auto found = best.to_boundary ? locate_on(best.b, 0, loops.size()) : locate_on(best.b, loops.size(), all.size());
       cb = found.first;
       pb = found.second;
       b_lo = geometry::point_at_arclength(all[cb], pb.arclength - half);

@@ -5,6 +5,7 @@
 #include "inflatable/core/error.hpp"
 #include "inflatable/flatten/flatten.hpp"
 #include "inflatable/simulate/simulate.hpp"
+#include "inflatable/trace/trace.hpp"
 
 using namespace inflatable;
 
@@ -16,6 +17,11 @@ TEST_CASE("configs/defaults.json lists exactly the built-in simulate defaults", 
 TEST_CASE("configs/flatten_defaults.json lists exactly the built-in flatten defaults", "[config]") {
   const Json file = read_json_file(std::string(INFLATABLE_SOURCE_DIR) + "/configs/flatten_defaults.json");
   CHECK(file == flatten::default_config());
+}
+
+TEST_CASE("configs/trace_defaults.json lists exactly the built-in trace defaults", "[config]") {
+  const Json file = read_json_file(std::string(INFLATABLE_SOURCE_DIR) + "/configs/trace_defaults.json");
+  CHECK(file == trace::default_config());
 }
 
 TEST_CASE("config problems are reported together with their JSON paths", "[config]") {
