@@ -208,6 +208,7 @@ std::vector<Curve> cut_interval(const Curve& c, double s0, double s1) {
   return out;
 }
 
+
 }  // namespace
 
 TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress& progress) {
@@ -316,8 +317,9 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
 
   // --- 3. contours -----------------------------------------------------------------------------------------
   phase("contours");
-  VecX cw(sm.V.rows());
-  for (Index v = 0; v < sm.V.rows(); ++v) cw[v] = canonical_wall_width(sm.sigma[v]);
+  VecX cw_asked(sm.V.rows());
+  for (Index v = 0; v < sm.V.rows(); ++v) cw_asked[v] = canonical_wall_width(sm.sigma[v]);
+  const VecX& cw = cw_asked;  // canonical wall widths used by the wall distance
   auto sdf = [&](Index f, const Vec3& b) {
     const double c = b[0] * cw[sm.F(f, 0)] + b[1] * cw[sm.F(f, 1)] + b[2] * cw[sm.F(f, 2)];
     return wall_sdf(stripe_phase(sm, sf, f, b), c);
@@ -681,21 +683,28 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       }
       return false;
     };
+    // Candidates: for every interface point of a sealed channel, the nearest point across the same wall
+    // on a fed channel or the boundary; tried shortest first until one runs inside the wall and crosses
+    // no curve.
+    std::vector<Cand> cands;
     for (std::size_t w = 0; w < nr; ++w) {
       if (pts_sealed[w].empty()) continue;
-      for (int target = 0; target < 2; ++target) {
-        const auto& B = target == 0 ? pts_fed[w] : pts_bnd[w];
-        for (const Vec2& a : pts_sealed[w]) {
-          for (const Vec2& b : B) {
+      for (const Vec2& a : pts_sealed[w]) {
+        Cand c{std::numeric_limits<double>::infinity(), a, a, false};
+        for (int target = 0; target < 2; ++target) {
+          for (const Vec2& b : target == 0 ? pts_fed[w] : pts_bnd[w]) {
             const double d = (a - b).norm();
-            if (d < best.d && d > 1e-9) {
-              if (sdf_at(0.5 * (a + b)) >= 0) continue;
-              if (crosses_any(a, b)) continue;
-              best = {d, a, b, target == 1};
-            }
+            if (d < c.d && d > 1e-9) c = {d, a, b, target == 1};
           }
         }
+        if (std::isfinite(c.d)) cands.push_back(c);
       }
+    }
+    std::sort(cands.begin(), cands.end(), [](const Cand& x, const Cand& y) { return x.d < y.d; });
+    for (const Cand& c : cands) {
+      if (sdf_at(0.5 * (c.a + c.b)) >= 0 || crosses_any(c.a, c.b)) continue;
+      best = c;
+      break;
     }
     if (!std::isfinite(best.d)) {
       // A sealed channel with no way out through one wall: fuse it.
@@ -917,36 +926,43 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     Eigen::AlignedBox2d box;
     for (Index v = 0; v < S.num_vertices(); ++v) box.extend(Vec2(S.V.row(v)));
     const long nx = static_cast<long>(box.sizes().x() / cell) + 1, ny = static_cast<long>(box.sizes().y() / cell) + 1;
-    std::vector<double> a_all(static_cast<std::size_t>(nx * ny), 0), a_wall(a_all.size(), 0), a_ask(a_all.size(), 0), a_sm(a_all.size(), 0);
+    // Regular sample points (spacing / 16 apart): each is looked up in the sheet (wall or channel) and in
+    // the stripe mesh (the width sigma_0 asks for), so no triangle straddling a cell border biases a cell.
+    std::vector<double> a_all(static_cast<std::size_t>(nx * ny), 0), a_wall(a_all.size(), 0), a_ask(a_all.size(), 0),
+        a_field(a_all.size(), 0);
     auto cell_of = [&](const Vec2& p) {
       const long ix = std::clamp(static_cast<long>((p.x() - box.min().x()) / cell), 0L, nx - 1);
       const long iy = std::clamp(static_cast<long>((p.y() - box.min().y()) / cell), 0L, ny - 1);
       return static_cast<std::size_t>(iy * nx + ix);
     };
-    for (Index f = 0; f < S.num_faces(); ++f) {
-      const Vec2 p[3] = {S.V.row(S.F(f, 0)), S.V.row(S.F(f, 1)), S.V.row(S.F(f, 2))};
-      const double A = tri_area(p[0], p[1], p[2]);
-      const std::size_t c = cell_of((p[0] + p[1] + p[2]) / 3.0);
-      a_all[c] += A;
-      if (S.is_wall_face(f)) a_wall[c] += A;
-    }
+    const double h = spacing / 16.0;
+    geometry::TriangleLocator sheet_loc(S.V, S.F);
     double ask_total = 0, sm_total = 0;
-    for (Index f = 0; f < sm.F.rows(); ++f) {
-      const Vec2 p[3] = {sm.V.row(sm.F(f, 0)), sm.V.row(sm.F(f, 1)), sm.V.row(sm.F(f, 2))};
-      const double A = tri_area(p[0], p[1], p[2]);
-      const double c = (cw[sm.F(f, 0)] + cw[sm.F(f, 1)] + cw[sm.F(f, 2)]) / 3.0;
-      const std::size_t k = cell_of((p[0] + p[1] + p[2]) / 3.0);
-      a_ask[k] += A * c / (2 * kPi);
-      a_sm[k] += A;
-      ask_total += A * c / (2 * kPi);
-      sm_total += A;
+    for (double y = box.min().y() + 0.5 * h; y < box.max().y(); y += h) {
+      for (double x = box.min().x() + 0.5 * h; x < box.max().x(); x += h) {
+        const Vec2 p(x, y);
+        const geometry::Location ls = sheet_loc.locate(p);
+        if (ls.face < 0 || ls.distance > 0) continue;
+        const geometry::Location lt = stripe_loc.locate(p);
+        const double c = lt.bary[0] * cw_asked[sm.F(lt.face, 0)] + lt.bary[1] * cw_asked[sm.F(lt.face, 1)] +
+                         lt.bary[2] * cw_asked[sm.F(lt.face, 2)];
+        const std::size_t k = cell_of(p);
+        a_all[k] += 1;
+        a_wall[k] += S.is_wall_face(ls.face) ? 1 : 0;
+        a_ask[k] += c / (2 * kPi);
+        a_field[k] += sdf(lt.face, lt.bary) < 0 ? 1 : 0;
+        ask_total += c / (2 * kPi);
+        sm_total += 1;
+      }
     }
+    const double per_point = h * h;
     rep.wall_fraction_asked = sm_total > 0 ? ask_total / sm_total : 0;
     double sum_dev = 0;
     for (std::size_t c = 0; c < a_all.size(); ++c) {
-      if (a_all[c] < cover * cell * cell || a_sm[c] <= 0) continue;
-      const double got = a_wall[c] / a_all[c], want = a_ask[c] / a_sm[c];
+      if (a_all[c] * per_point < cover * cell * cell) continue;
+      const double got = a_wall[c] / a_all[c], want = a_ask[c] / a_all[c];
       const double dev = std::abs(got - want) / want;
+      spdlog::trace("wall-fraction cell {}: sheet {:.4f}, field {:.4f}, asked {:.4f}", c, got, a_field[c] / a_all[c], want);
       if (dev > 0.1) {
         spdlog::debug("wall-fraction cell at ({:.1f}, {:.1f}): walls {:.4f} of the area, sigma_0 asks {:.4f} ({:+.1f} %)",
                       box.min().x() + (static_cast<double>(c % static_cast<std::size_t>(nx)) + 0.5) * cell,
