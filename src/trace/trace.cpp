@@ -928,31 +928,43 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     const long nx = static_cast<long>(box.sizes().x() / cell) + 1, ny = static_cast<long>(box.sizes().y() / cell) + 1;
     // Regular sample points (spacing / 16 apart): each is looked up in the sheet (wall or channel) and in
     // the stripe mesh (the width sigma_0 asks for), so no triangle straddling a cell border biases a cell.
-    std::vector<double> a_all(static_cast<std::size_t>(nx * ny), 0), a_wall(a_all.size(), 0), a_ask(a_all.size(), 0),
-        a_field(a_all.size(), 0);
+    const std::size_t ncell = static_cast<std::size_t>(nx * ny);
     auto cell_of = [&](const Vec2& p) {
       const long ix = std::clamp(static_cast<long>((p.x() - box.min().x()) / cell), 0L, nx - 1);
       const long iy = std::clamp(static_cast<long>((p.y() - box.min().y()) / cell), 0L, ny - 1);
       return static_cast<std::size_t>(iy * nx + ix);
     };
     const double h = spacing / 16.0;
+    const long rows = static_cast<long>(box.sizes().y() / h) + 1, cols = static_cast<long>(box.sizes().x() / h) + 1;
     geometry::TriangleLocator sheet_loc(S.V, S.F);
-    double ask_total = 0, sm_total = 0;
-    for (double y = box.min().y() + 0.5 * h; y < box.max().y(); y += h) {
-      for (double x = box.min().x() + 0.5 * h; x < box.max().x(); x += h) {
-        const Vec2 p(x, y);
+    // Per cell: sample points, in walls, sum of asked fractions; per row, summed in row order afterwards so
+    // the figures do not depend on the thread count.
+    std::vector<std::vector<double>> part(static_cast<std::size_t>(rows), std::vector<double>(3 * ncell, 0.0));
+#pragma omp parallel for schedule(dynamic, 4)
+    for (long j = 0; j < rows; ++j) {
+      std::vector<double>& acc = part[static_cast<std::size_t>(j)];
+      for (long i = 0; i < cols; ++i) {
+        const Vec2 p = box.min() + Vec2((static_cast<double>(i) + 0.5) * h, (static_cast<double>(j) + 0.5) * h);
         const geometry::Location ls = sheet_loc.locate(p);
         if (ls.face < 0 || ls.distance > 0) continue;
         const geometry::Location lt = stripe_loc.locate(p);
         const double c = lt.bary[0] * cw_asked[sm.F(lt.face, 0)] + lt.bary[1] * cw_asked[sm.F(lt.face, 1)] +
                          lt.bary[2] * cw_asked[sm.F(lt.face, 2)];
         const std::size_t k = cell_of(p);
-        a_all[k] += 1;
-        a_wall[k] += S.is_wall_face(ls.face) ? 1 : 0;
-        a_ask[k] += c / (2 * kPi);
-        a_field[k] += sdf(lt.face, lt.bary) < 0 ? 1 : 0;
-        ask_total += c / (2 * kPi);
-        sm_total += 1;
+        acc[3 * k] += 1;
+        acc[3 * k + 1] += S.is_wall_face(ls.face) ? 1 : 0;
+        acc[3 * k + 2] += c / (2 * kPi);
+      }
+    }
+    std::vector<double> a_all(ncell, 0), a_wall(ncell, 0), a_ask(ncell, 0);
+    double ask_total = 0, sm_total = 0;
+    for (const auto& acc : part) {
+      for (std::size_t k = 0; k < ncell; ++k) {
+        a_all[k] += acc[3 * k];
+        a_wall[k] += acc[3 * k + 1];
+        a_ask[k] += acc[3 * k + 2];
+        sm_total += acc[3 * k];
+        ask_total += acc[3 * k + 2];
       }
     }
     const double per_point = h * h;
@@ -962,7 +974,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       if (a_all[c] * per_point < cover * cell * cell) continue;
       const double got = a_wall[c] / a_all[c], want = a_ask[c] / a_all[c];
       const double dev = std::abs(got - want) / want;
-      spdlog::trace("wall-fraction cell {}: sheet {:.4f}, field {:.4f}, asked {:.4f}", c, got, a_field[c] / a_all[c], want);
+      spdlog::trace("wall-fraction cell {}: sheet {:.4f}, asked {:.4f}", c, got, want);
       if (dev > 0.1) {
         spdlog::debug("wall-fraction cell at ({:.1f}, {:.1f}): walls {:.4f} of the area, sigma_0 asks {:.4f} ({:+.1f} %)",
                       box.min().x() + (static_cast<double>(c % static_cast<std::size_t>(nx)) + 0.5) * cell,
