@@ -573,7 +573,7 @@ SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
   }
 
   // Steps 5-8 can leave a refined triangle below the angle bound (6 and 8 insert points after the
-  // refinement): then refine again and repeat them (twice at most).
+  // refinement): then refine again and repeat them (five times at most).
   auto min_tube_sin2 = [&]() {
     double worst = 1;
     for (auto f = cdt.finite_faces_begin(); f != cdt.finite_faces_end(); ++f) {
@@ -679,7 +679,7 @@ SheetMesh mesh_layout(const Layout& layout, const MeshingOptions& options) {
     }
   }
 
-    if (quality_pass >= 2 || min_tube_sin2() >= sin2 * (1 - 1e-9)) break;
+    if (quality_pass >= 5 || min_tube_sin2() >= sin2 * (1 - 1e-9)) break;
     if (walls_for_angle) refine(true, 0.0);
     refine(options.wall_interior_vertices, max_area);
   }
