@@ -67,7 +67,7 @@ int run(const TraceArgs& a) {
     in.sigma_max = need(fl["stretch_range"], "sigma_max", "stretch_range.sigma_max").get<double>();
     const mesh::TriMesh flat = mesh::read_mesh((dir / flat_name).string());
     const mesh::TriMesh target = mesh::read_mesh((dir / target_name).string());
-    if (flat.F != target.F || flat.V.rows() != target.V.rows()) {
+    if (flat.F.rows() != target.F.rows() || flat.V.rows() != target.V.rows() || flat.F != target.F) {
       throw_input((dir / flat_name).string() + ": faces differ from " + (dir / target_name).string() +
                   " (the flat map and the target must share vertices and faces)");
     }

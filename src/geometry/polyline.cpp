@@ -477,7 +477,7 @@ PolylinePoint closest_point(const Curve& c, const Vec2& p) {
     const Vec2 ab = b - a;
     const double l2 = ab.squaredNorm();
     const double t = l2 > 0 ? std::clamp((p - a).dot(ab) / l2, 0.0, 1.0) : 0.0;
-    const Vec2 q = a + t * ab;
+    const Vec2 q = t <= 0 ? a : t >= 1 ? b : Vec2(a + t * ab);  // exact vertices at the ends
     const double d = (p - q).norm();
     if (first || d < best.distance) {
       best.point = q;

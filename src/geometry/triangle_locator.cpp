@@ -94,23 +94,42 @@ Location TriangleLocator::locate(const Vec2& p) const {
   Location best;
   best.distance = std::numeric_limits<double>::infinity();
   if (F_.rows() == 0) return best;
-  const long cx = static_cast<long>(std::floor((p.x() - lo_.x()) / h_));
-  const long cy = static_cast<long>(std::floor((p.y() - lo_.y()) / h_));
-  const long reach = std::max(nx_, ny_);
-  for (long r = 0; r <= reach; ++r) {
-    // Ring r of cells around (cx, cy); stop once the ring lies farther than the best distance so far.
+  if (!p.allFinite()) return best;
+  const long cx = static_cast<long>(std::clamp(std::floor((p.x() - lo_.x()) / h_), -1e9, 1e9));
+  const long cy = static_cast<long>(std::clamp(std::floor((p.y() - lo_.y()) / h_), -1e9, 1e9));
+  // Rings around p's cell until every grid cell was visited (p may lie outside the grid).
+  const long out_x = std::max({0L, -cx, cx - (nx_ - 1)}), out_y = std::max({0L, -cy, cy - (ny_ - 1)});
+  const long reach = std::max(nx_, ny_) + std::max(out_x, out_y);
+  auto visit = [&](long x, long y) {  // one cell; true when p was found inside a face
+    if (x < 0 || x >= nx_ || y < 0 || y >= ny_) return false;
+    const std::size_t cell = static_cast<std::size_t>(y * nx_ + x);
+    for (Index i = start_[cell]; i < start_[cell + 1]; ++i) {
+      const Location L = closest_in_face(items_[static_cast<std::size_t>(i)], p);
+      if (L.distance < best.distance || (L.distance == best.distance && L.face < best.face)) best = L;
+      if (best.distance == 0) return true;
+    }
+    return false;
+  };
+  // Rings r of cells around (cx, cy) (only their cells inside the grid); stop once a ring lies farther
+  // than the best distance so far.
+  for (long r = std::max(out_x, out_y); r <= reach; ++r) {  // nearer rings hold no grid cell
     if (r > 0 && best.face >= 0 && (static_cast<double>(r) - 1.0) * h_ > best.distance) break;
-    for (long y = cy - r; y <= cy + r; ++y) {
+    if (r == 0) {
+      if (visit(cx, cy)) return best;
+      continue;
+    }
+    const long x0 = std::max(cx - r, 0L), x1 = std::min(cx + r, nx_ - 1);
+    const long y0 = std::max(cy - r + 1, 0L), y1 = std::min(cy + r - 1, ny_ - 1);
+    for (const long y : {cy - r, cy + r}) {
       if (y < 0 || y >= ny_) continue;
-      for (long x = cx - r; x <= cx + r; ++x) {
-        if (x < 0 || x >= nx_) continue;
-        if (std::max(std::abs(x - cx), std::abs(y - cy)) != r) continue;
-        const std::size_t cell = static_cast<std::size_t>(y * nx_ + x);
-        for (Index i = start_[cell]; i < start_[cell + 1]; ++i) {
-          const Location L = closest_in_face(items_[static_cast<std::size_t>(i)], p);
-          if (L.distance < best.distance || (L.distance == best.distance && L.face < best.face)) best = L;
-          if (best.distance == 0) return best;
-        }
+      for (long x = x0; x <= x1; ++x) {
+        if (visit(x, y)) return best;
+      }
+    }
+    for (const long x : {cx - r, cx + r}) {
+      if (x < 0 || x >= nx_) continue;
+      for (long y = y0; y <= y1; ++y) {
+        if (visit(x, y)) return best;
       }
     }
   }

@@ -121,7 +121,7 @@ struct Boundary {
         const Vec2 a = L[i], b = L[(i + 1) % L.size()];
         const Vec2 d = b - a;
         const double t = d.squaredNorm() > 0 ? std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
-        const Vec2 q = a + t * d;
+        const Vec2 q = t <= 0 ? a : t >= 1 ? b : Vec2(a + t * d);  // exact vertices at the ends
         const double dist = (q - p).norm();
         if (dist < best.distance) {
           best.distance = dist;
@@ -161,6 +161,7 @@ std::vector<Curve> cut_interval(const Curve& c, double s0, double s1) {
   const std::size_t m = c.closed ? n : n - 1;
   for (std::size_t i = 0; i < m; ++i) S[i + 1] = S[i] + (P[(i + 1) % n] - P[i]).norm();
   const double L = S[m];
+  if (!(L > 0)) return {};
   auto point_at = [&](double s) {
     if (c.closed) {
       s = std::fmod(s, L);
@@ -648,7 +649,6 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       Vec2 a, b;
       bool to_boundary;
     };
-    Cand best{std::numeric_limits<double>::infinity(), Vec2::Zero(), Vec2::Zero(), false};
     bool any_sealed = false;
     // For each wall region: its interface points with sealed channels, fed channels and the boundary.
     std::vector<std::vector<Vec2>> pts_sealed(nr), pts_fed(nr), pts_bnd(nr);
@@ -665,8 +665,8 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
           dst = &pts_fed[static_cast<std::size_t>(w)];
         }
         if (!dst) continue;
-        dst->push_back(0.5 * (li.p + li.q));
-        dst->push_back(li.p);
+        dst->push_back(li.p);  // curve vertices only: a point inside a segment would make the crossing test flaky
+        dst->push_back(li.q);
       }
     }
     for (std::size_t r = 0; r < nr; ++r) any_sealed = any_sealed || sealed[r];
@@ -701,23 +701,6 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       }
     }
     std::sort(cands.begin(), cands.end(), [](const Cand& x, const Cand& y) { return x.d < y.d; });
-    for (const Cand& c : cands) {
-      if (sdf_at(0.5 * (c.a + c.b)) >= 0 || crosses_any(c.a, c.b)) continue;
-      best = c;
-      break;
-    }
-    if (!std::isfinite(best.d)) {
-      // A sealed channel with no way out through one wall: fuse it.
-      for (std::size_t r = 0; r < nr; ++r) {
-        if (sealed[r]) {
-          extra_fused.push_back(regions[r].seed);
-          ++rep.channels_fused;
-        }
-      }
-      break;
-    }
-    // Cut the gap: find the curves through a and b (closest points), remove +-gap/2 around them and join
-    // the cut ends on either side of ab by straight connectors.
     // The curve (among all[from, to)) passing closest to p.
     auto locate_on = [&](const Vec2& p, std::size_t from, std::size_t to) {
       std::pair<std::size_t, geometry::PolylinePoint> found{from, {}};
@@ -728,76 +711,97 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       }
       return found;
     };
-    const auto [ca, pa] = locate_on(best.a, loops.size(), all.size());
-    const double L_a = geometry::curve_length(all[ca]);
-    double half = 0.5 * gap;
-    if (!all[ca].closed) half = std::min({half, 0.45 * pa.arclength, 0.45 * (L_a - pa.arclength)});
-    if (all[ca].closed) half = std::min(half, 0.25 * L_a);
-    const Vec2 d = best.b - best.a;
-    auto side = [&](const Vec2& p) { return d.x() * (p - best.a).y() - d.y() * (p - best.a).x(); };
-    const Vec2 a_lo = geometry::point_at_arclength(all[ca], pa.arclength - half);
-    const Vec2 a_hi = geometry::point_at_arclength(all[ca], pa.arclength + half);
-    std::vector<Curve> next;
-    std::vector<Curve> new_loops = loops;
-    Vec2 b_lo, b_hi;
-    std::size_t cb = 0;
-    geometry::PolylinePoint pb;
-    {
-      const auto found = best.to_boundary ? locate_on(best.b, 0, loops.size()) : locate_on(best.b, loops.size(), all.size());
-      cb = found.first;
-      pb = found.second;
-      b_lo = geometry::point_at_arclength(all[cb], pb.arclength - half);
-      b_hi = geometry::point_at_arclength(all[cb], pb.arclength + half);
-    }
-    // Rebuild the curve list.
-    for (std::size_t i = 0; i < all.size(); ++i) {
-      if (i == ca || (!best.to_boundary && i == cb)) {
-        if (i == ca && i == cb) {
-          // Both ends of the gap on one curve: cut both intervals (in arclength order).
-          std::vector<Curve> first = cut_interval(all[i], pa.arclength - half, pa.arclength + half);
-          for (Curve& piece : first) {
-            const geometry::PolylinePoint q = geometry::closest_point(piece, best.b);
-            if (q.distance < 1e-6 * spacing + 1e-9 && piece.points.size() >= 2) {
-              auto more = cut_interval(piece, q.arclength - half, q.arclength + half);
-              for (auto& mm : more) next.push_back(std::move(mm));
-            } else {
-              next.push_back(std::move(piece));
-            }
+    // Cuts the gap of candidate c: removes +-gap/2 around a from its curve and around b from its curve (or,
+    // for the boundary, inserts the two gap ends into the loop), and joins the cut ends on either side of
+    // ab by straight connectors. Returns false (and changes nothing) when the gap cannot be cut cleanly:
+    // both ends on one curve, or a crossing.
+    std::vector<Curve> next_all;
+    auto make_gap = [&](const Cand& c) {
+      const std::size_t nl = loops.size();
+      const auto [ca, pa] = locate_on(c.a, nl, all.size());
+      const auto [cb, pb] = c.to_boundary ? locate_on(c.b, 0, nl) : locate_on(c.b, nl, all.size());
+      if (!c.to_boundary && ca == cb) return false;
+      const double L_a = geometry::curve_length(all[ca]), L_b = geometry::curve_length(all[cb]);
+      double half = 0.5 * gap;
+      if (all[ca].closed) {
+        half = std::min(half, 0.25 * L_a);
+      } else {
+        half = std::min({half, 0.45 * pa.arclength, 0.45 * (L_a - pa.arclength)});
+      }
+      if (!c.to_boundary) {
+        if (all[cb].closed) {
+          half = std::min(half, 0.25 * L_b);
+        } else {
+          half = std::min({half, 0.45 * pb.arclength, 0.45 * (L_b - pb.arclength)});
+        }
+      }
+      if (!(half > 1e-6 * spacing)) return false;
+      const std::vector<Curve> pieces_a = cut_interval(all[ca], pa.arclength - half, pa.arclength + half);
+      if (pieces_a.size() != (all[ca].closed ? 1u : 2u)) return false;
+      // The gap ends on a's side: the new ends of its pieces (exact).
+      const Vec2 a_lo = pieces_a.front().points.back();  // closed: one piece from a_hi round to a_lo
+      const Vec2 a_hi = pieces_a.back().points.front();
+      std::vector<Curve> out;
+      Vec2 b_lo, b_hi;
+      if (c.to_boundary) {
+        for (std::size_t i = 0; i < nl; ++i) out.push_back(all[i]);
+        Curve& L = out[cb];
+        Vec2 ends[2];
+        const double sb[2] = {pb.arclength - half, pb.arclength + half};
+        for (int e = 0; e < 2; ++e) {
+          const Vec2 q = geometry::point_at_arclength(L, sb[e]);
+          const geometry::PolylinePoint at = geometry::closest_point(L, q);
+          const std::size_t i0 = static_cast<std::size_t>(at.segment), i1 = (i0 + 1) % L.points.size();
+          if ((L.points[i0] - q).norm() <= 1e-9 * spacing) {
+            ends[e] = L.points[i0];  // an existing vertex
+          } else if ((L.points[i1] - q).norm() <= 1e-9 * spacing) {
+            ends[e] = L.points[i1];
+          } else {
+            ends[e] = at.point;
+            L.points.insert(L.points.begin() + static_cast<long>(i0) + 1, at.point);
+            if (!L.fixed.empty()) L.fixed.insert(L.fixed.begin() + static_cast<long>(i0) + 1, 1);
           }
-          continue;
         }
-        const double s = i == ca ? pa.arclength : pb.arclength;
-        for (Curve& piece : cut_interval(all[i], s - half, s + half)) next.push_back(std::move(piece));
-        continue;
-      }
-      if (i < loops.size()) continue;  // loops are re-added below
-      next.push_back(all[i]);
-    }
-    if (best.to_boundary) {
-      // Insert b_lo, b_hi into the boundary loop (as vertices) instead of cutting it.
-      Curve& L = new_loops[cb];
-      for (const Vec2& q : {b_lo, b_hi}) {
-        const geometry::PolylinePoint at = geometry::closest_point(L, q);
-        if ((L.points[static_cast<std::size_t>(at.segment)] - q).norm() < 1e-9 ||
-            (L.points[(static_cast<std::size_t>(at.segment) + 1) % L.points.size()] - q).norm() < 1e-9) {
-          continue;
+        b_lo = ends[0];
+        b_hi = ends[1];
+        for (std::size_t i = nl; i < all.size(); ++i) {
+          if (i != ca) out.push_back(all[i]);
         }
-        L.points.insert(L.points.begin() + at.segment + 1, at.point);
-        L.fixed.insert(L.fixed.begin() + at.segment + 1, 1);
+      } else {
+        const std::vector<Curve> pieces_b = cut_interval(all[cb], pb.arclength - half, pb.arclength + half);
+        if (pieces_b.size() != (all[cb].closed ? 1u : 2u)) return false;
+        b_lo = pieces_b.front().points.back();
+        b_hi = pieces_b.back().points.front();
+        for (std::size_t i = 0; i < all.size(); ++i) {
+          if (i != ca && i != cb) out.push_back(all[i]);
+        }
+        out.insert(out.end(), pieces_b.begin(), pieces_b.end());
       }
-      b_lo = geometry::closest_point(new_loops[cb], b_lo).point;
-      b_hi = geometry::closest_point(new_loops[cb], b_hi).point;
+      out.insert(out.end(), pieces_a.begin(), pieces_a.end());
+      const Vec2 d = c.b - c.a;
+      auto side = [&](const Vec2& p) { return d.x() * (p - c.a).y() - d.y() * (p - c.a).x(); };
+      const bool same = (side(a_lo) > 0) == (side(b_lo) > 0);
+      Curve c1, c2;
+      c1.points = {a_lo, same ? b_lo : b_hi};
+      c2.points = {a_hi, same ? b_hi : b_lo};
+      out.push_back(c1);
+      out.push_back(c2);
+      if (!geometry::find_crossings(out).empty()) return false;
+      next_all = std::move(out);
+      return true;
+    };
+    bool cut = false;
+    for (const Cand& c : cands) {
+      if (sdf_at(0.5 * (c.a + c.b)) >= 0 || crosses_any(c.a, c.b)) continue;
+      if (!make_gap(c)) continue;
+      all = std::move(next_all);
+      rep.gaps.push_back({0.5 * (c.a.x() + c.b.x()), 0.5 * (c.a.y() + c.b.y())});
+      ++rep.loops_broken;
+      cut = true;
+      break;
     }
-    Curve c1, c2;
-    const bool same = (side(a_lo) > 0) == (side(b_lo) > 0);
-    c1.points = {a_lo, same ? b_lo : b_hi};
-    c2.points = {a_hi, same ? b_hi : b_lo};
-    next.push_back(c1);
-    next.push_back(c2);
-    std::vector<Curve> merged = new_loops;
-    merged.insert(merged.end(), next.begin(), next.end());
-    if (!geometry::find_crossings(merged).empty()) {
-      // Fall back: fuse the channel rather than make a crossing.
+    if (!cut) {
+      // No sealed channel has a clean way out through one wall: fuse them.
       for (std::size_t r = 0; r < nr; ++r) {
         if (sealed[r]) {
           extra_fused.push_back(regions[r].seed);
@@ -806,11 +810,8 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       }
       break;
     }
-    loops = new_loops;
-    all = std::move(merged);
-    rep.gaps.push_back({0.5 * (best.a.x() + best.b.x()), 0.5 * (best.a.y() + best.b.y())});
-    ++rep.loops_broken;
     cl = classify(to_layout(all));
+    if (round + 1 == max_rounds) spdlog::warn("{}: loop breaking stopped after {} gaps; some channels may stay sealed", src, rep.loops_broken);
   }
 
   sheet::Layout layout = to_layout(all);
@@ -886,11 +887,11 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     rep.min_angle_tube_deg = min_t;
     rep.min_angle_wall_deg = min_w;
     rep.wall_area_fraction = area > 0 ? wall_area / area : 0;
-    // Channels: components of tube faces through shared edges; fed when one has a vertex on the boundary.
+    // Channels: components of tube faces through shared edges; fed when one of them has a boundary edge.
     const mesh::MeshEdges E = mesh::mesh_edges(S.F);
-    std::vector<char> on_boundary(static_cast<std::size_t>(S.num_vertices()), 0);
+    std::vector<char> on_boundary(static_cast<std::size_t>(S.num_faces()), 0);  // face has a boundary edge
     for (Index e = 0; e < E.size(); ++e) {
-      if (E.is_boundary(e)) on_boundary[static_cast<std::size_t>(E.vertices[e][0])] = on_boundary[static_cast<std::size_t>(E.vertices[e][1])] = 1;
+      if (E.is_boundary(e)) on_boundary[static_cast<std::size_t>(E.faces[e][0])] = 1;
     }
     std::vector<int> comp(static_cast<std::size_t>(S.num_faces()), -1);
     std::vector<std::vector<int>> face_nb(static_cast<std::size_t>(S.num_faces()));
@@ -910,7 +911,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       while (!stack.empty()) {
         const Index f = stack.back();
         stack.pop_back();
-        for (int k = 0; k < 3; ++k) fed_c = fed_c || on_boundary[static_cast<std::size_t>(S.F(f, k))];
+        fed_c = fed_c || on_boundary[static_cast<std::size_t>(f)];
         for (int g : face_nb[static_cast<std::size_t>(f)]) {
           if (comp[static_cast<std::size_t>(g)] < 0) {
             comp[static_cast<std::size_t>(g)] = id;
@@ -939,10 +940,12 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     geometry::TriangleLocator sheet_loc(S.V, S.F);
     // Per cell: sample points, in walls, sum of asked fractions; per row, summed in row order afterwards so
     // the figures do not depend on the thread count.
-    std::vector<std::vector<double>> part(static_cast<std::size_t>(rows), std::vector<double>(3 * ncell, 0.0));
+    // A sample row lies in one row of cells: store 3 numbers per cell of that row.
+    std::vector<std::vector<double>> part(static_cast<std::size_t>(rows));
 #pragma omp parallel for schedule(dynamic, 4)
     for (long j = 0; j < rows; ++j) {
       std::vector<double>& acc = part[static_cast<std::size_t>(j)];
+      acc.assign(static_cast<std::size_t>(3 * nx), 0.0);
       for (long i = 0; i < cols; ++i) {
         const Vec2 p = box.min() + Vec2((static_cast<double>(i) + 0.5) * h, (static_cast<double>(j) + 0.5) * h);
         const geometry::Location ls = sheet_loc.locate(p);
@@ -950,7 +953,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
         const geometry::Location lt = stripe_loc.locate(p);
         const double c = lt.bary[0] * cw_asked[sm.F(lt.face, 0)] + lt.bary[1] * cw_asked[sm.F(lt.face, 1)] +
                          lt.bary[2] * cw_asked[sm.F(lt.face, 2)];
-        const std::size_t k = cell_of(p);
+        const std::size_t k = cell_of(p) % static_cast<std::size_t>(nx);
         acc[3 * k] += 1;
         acc[3 * k + 1] += S.is_wall_face(ls.face) ? 1 : 0;
         acc[3 * k + 2] += c / (2 * kPi);
@@ -958,20 +961,23 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     }
     std::vector<double> a_all(ncell, 0), a_wall(ncell, 0), a_ask(ncell, 0);
     double ask_total = 0, sm_total = 0;
-    for (const auto& acc : part) {
-      for (std::size_t k = 0; k < ncell; ++k) {
-        a_all[k] += acc[3 * k];
-        a_wall[k] += acc[3 * k + 1];
-        a_ask[k] += acc[3 * k + 2];
-        sm_total += acc[3 * k];
-        ask_total += acc[3 * k + 2];
+    for (long j = 0; j < rows; ++j) {
+      const auto& acc = part[static_cast<std::size_t>(j)];
+      const std::size_t row = cell_of(box.min() + Vec2(0.0, (static_cast<double>(j) + 0.5) * h)) / static_cast<std::size_t>(nx);
+      for (std::size_t i = 0; i < static_cast<std::size_t>(nx); ++i) {
+        const std::size_t k = row * static_cast<std::size_t>(nx) + i;
+        a_all[k] += acc[3 * i];
+        a_wall[k] += acc[3 * i + 1];
+        a_ask[k] += acc[3 * i + 2];
+        sm_total += acc[3 * i];
+        ask_total += acc[3 * i + 2];
       }
     }
     const double per_point = h * h;
     rep.wall_fraction_asked = sm_total > 0 ? ask_total / sm_total : 0;
     double sum_dev = 0;
     for (std::size_t c = 0; c < a_all.size(); ++c) {
-      if (a_all[c] * per_point < cover * cell * cell) continue;
+      if (a_all[c] <= 0 || a_all[c] * per_point < cover * cell * cell || !(a_ask[c] > 0)) continue;
       const double got = a_wall[c] / a_all[c], want = a_ask[c] / a_all[c];
       const double dev = std::abs(got - want) / want;
       spdlog::trace("wall-fraction cell {}: sheet {:.4f}, asked {:.4f}", c, got, want);

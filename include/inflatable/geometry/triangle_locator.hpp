@@ -1,7 +1,8 @@
 // Point location in a planar triangle mesh: a uniform bucket grid over the triangles' bounding boxes.
 // locate(p) returns the triangle containing p with its barycentric coordinates; points outside the mesh
 // (e.g. on a boundary edge up to round-off) get the nearest triangle, with the barycentric coordinates of
-// the closest point of that triangle (clamped, summing to 1) and its distance.
+// the closest point of that triangle (clamped, summing to 1) and its distance. A non-finite p (or an
+// empty mesh) gives face -1.
 #pragma once
 #include <vector>
 
