@@ -184,7 +184,7 @@ Action register_trace(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("trace", "trace wall curves from a flattening and mesh the sheet");
   sub->add_option("FLATTEN", args->flatten, "flatten.json written by inflatable flatten (or its directory)")->required(false);
   sub->add_option("--config", args->config, "config JSON (see README: trace config)");
-  sub->add_option("--out", args->out, "output directory (default: <name>_trace beside the working directory)");
+  sub->add_option("--out", args->out, "output directory (default: the flatten directory's name with _flatten replaced by _trace, in the current directory)");
   sub->add_flag("--print-config", args->print_config, "print the fully resolved config (defaults + --config) and exit");
   return [args]() {
     if (args->flatten.empty() && !args->print_config)
