@@ -9,6 +9,7 @@
 #include "inflatable/core/parallel.hpp"
 #include "inflatable/core/version.hpp"
 #include "inflatable/mesh/mesh_io.hpp"
+#include "inflatable/mesh/mesh_validation.hpp"
 #include "inflatable/sheet/layout_io.hpp"
 #include "inflatable/trace/layout_svg.hpp"
 #include "inflatable/trace/trace.hpp"
@@ -77,6 +78,7 @@ int run(const TraceArgs& a) {
                     " (a flat map has z = 0)");
       }
     }
+    mesh::validate_target_surface(target, (dir / target_name).string());  // zero-area faces etc., by name
     in.F = flat.F;
     in.uv = flat.V.leftCols<2>();
     in.target_V = target.V;

@@ -492,6 +492,22 @@ PolylinePoint closest_point(const Curve& c, const Vec2& p) {
   return best;
 }
 
+namespace {
+
+// The point at arclength s in [0, L] given the cumulative segment lengths cum of c.
+Vec2 point_on(const Curve& c, const std::vector<double>& cum, double s) {
+  const Index ns = segment_count(c);
+  // last segment whose start is <= s
+  Index k = static_cast<Index>(std::upper_bound(cum.begin(), cum.begin() + ns, s) - cum.begin()) - 1;
+  k = std::clamp<Index>(k, 0, ns - 1);
+  const double len = cum[uz(k + 1)] - cum[uz(k)];
+  const double t = len > 0 ? std::clamp((s - cum[uz(k)]) / len, 0.0, 1.0) : 0.0;
+  const Vec2 &a = c.points[uz(k)], &b = seg_end(c, k);
+  return a + t * (b - a);
+}
+
+}  // namespace
+
 Vec2 point_at_arclength(const Curve& c, double s) {
   if (c.points.empty()) throw_internal("point_at_arclength: empty curve");
   const std::vector<double> cum = cumulative_length(c);
@@ -503,14 +519,7 @@ Vec2 point_at_arclength(const Curve& c, double s) {
   } else {
     s = std::clamp(s, 0.0, L);
   }
-  const Index ns = segment_count(c);
-  // last segment whose start is <= s
-  Index k = static_cast<Index>(std::upper_bound(cum.begin(), cum.begin() + ns, s) - cum.begin()) - 1;
-  k = std::clamp<Index>(k, 0, ns - 1);
-  const double len = cum[uz(k + 1)] - cum[uz(k)];
-  const double t = len > 0 ? std::clamp((s - cum[uz(k)]) / len, 0.0, 1.0) : 0.0;
-  const Vec2 &a = c.points[uz(k)], &b = seg_end(c, k);
-  return a + t * (b - a);
+  return point_on(c, cum, s);
 }
 
 Curve resample_uniform(const Curve& c, double target_edge) {
@@ -528,15 +537,6 @@ Curve resample_uniform(const Curve& c, double target_edge) {
     return std::max<Index>(1, static_cast<Index>(std::llround(len / target_edge)));
   };
   const auto at = [&](Index u) { return u < n ? cum[uz(u)] : cum[uz(u - n)] + L; };  // unwrapped arclength
-  const auto eval = [&](double s) -> Vec2 {  // s in [0, L]
-    const Index ns = segment_count(c);
-    Index k = static_cast<Index>(std::upper_bound(cum.begin(), cum.begin() + ns, s) - cum.begin()) - 1;
-    k = std::clamp<Index>(k, 0, ns - 1);
-    const double len = cum[uz(k + 1)] - cum[uz(k)];
-    const double t = len > 0 ? std::clamp((s - cum[uz(k)]) / len, 0.0, 1.0) : 0.0;
-    const Vec2 &a = c.points[uz(k)], &b = seg_end(c, k);
-    return a + t * (b - a);
-  };
 
   // Break points (unwrapped indices) and segment counts of the pieces between them.
   std::vector<Index> breaks;
@@ -573,7 +573,7 @@ Curve resample_uniform(const Curve& c, double target_edge) {
     for (Index q = 1; q < m; ++q) {
       double s = s0 + (s1 - s0) * static_cast<double>(q) / static_cast<double>(m);
       if (s > L) s -= L;
-      out.points.push_back(eval(std::clamp(s, 0.0, L)));
+      out.points.push_back(point_on(c, cum, std::clamp(s, 0.0, L)));
       if (has_fixed) out.fixed.push_back(0);
     }
   }

@@ -214,8 +214,10 @@ StripeField solve_stripes(const StripeMesh& m, const StripeOptions& o) {
     x = y / mnorm(y);
     solve::symmetric_multiply(sys.pattern, sys.values, x, Ax);
     mu = x.dot(Ax);
-    spdlog::debug("stripes: inverse iteration {:3d}  mu {:.12e}  residual {:.3e}", it, mu,
-                  (Ax - mu * Mdiag.cwiseProduct(x)).norm() / (f.lambda * f.lambda * Mdiag.cwiseProduct(x).norm()));
+    if (spdlog::should_log(spdlog::level::debug)) {
+      spdlog::debug("stripes: inverse iteration {:3d}  mu {:.12e}  residual {:.3e}", it, mu,
+                    (Ax - mu * Mdiag.cwiseProduct(x)).norm() / (f.lambda * f.lambda * Mdiag.cwiseProduct(x).norm()));
+    }
     if (it > 2 && std::abs(mu - mu_prev) <= o.tolerance * std::abs(mu) + 1e-14 * f.lambda * f.lambda) {
       ++it;
       break;

@@ -4,12 +4,12 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
-#include <map>
 #include <numeric>
 #include <unordered_map>
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/log.hpp"
+#include "inflatable/flatten/flatten.hpp"
 #include "inflatable/geometry/polyline.hpp"
 #include "inflatable/geometry/triangle_locator.hpp"
 #include "inflatable/mesh/mesh_topology.hpp"
@@ -113,23 +113,13 @@ struct BoundaryPoint {
 
 struct Boundary {
   std::vector<std::vector<Vec2>> loops;  // outer first (CCW), then holes
+  std::vector<Curve> curves;             // the same loops as closed curves, for closest-point queries
   BoundaryPoint closest(const Vec2& p) const {
     BoundaryPoint best;
-    for (std::size_t l = 0; l < loops.size(); ++l) {
-      const auto& L = loops[l];
-      for (std::size_t i = 0; i < L.size(); ++i) {
-        const Vec2 a = L[i], b = L[(i + 1) % L.size()];
-        const Vec2 d = b - a;
-        const double t = d.squaredNorm() > 0 ? std::clamp((p - a).dot(d) / d.squaredNorm(), 0.0, 1.0) : 0.0;
-        const Vec2 q = t <= 0 ? a : t >= 1 ? b : Vec2(a + t * d);  // exact vertices at the ends
-        const double dist = (q - p).norm();
-        if (dist < best.distance) {
-          best.distance = dist;
-          best.loop = static_cast<int>(l);
-          best.segment = static_cast<int>(i);
-          best.t = t;
-          best.point = q;
-        }
+    for (std::size_t l = 0; l < curves.size(); ++l) {
+      const geometry::PolylinePoint q = geometry::closest_point(curves[l], p);
+      if (q.distance < best.distance) {
+        best = {static_cast<int>(l), static_cast<int>(q.segment), q.t, q.point, q.distance};
       }
     }
     return best;
@@ -152,6 +142,20 @@ bool segments_cross(const Vec2& a, const Vec2& b, const Vec2& p, const Vec2& q) 
   return (o1 == 0 && on(a, b, p)) || (o2 == 0 && on(a, b, q)) || (o3 == 0 && on(p, q, a)) || (o4 == 0 && on(p, q, b));
 }
 
+// Does segment ab cross or touch a segment of any curve (except curves[skip]; shared endpoints do not count)?
+bool crosses_curves(const Vec2& a, const Vec2& b, const std::vector<Curve>& curves,
+                    std::size_t skip = static_cast<std::size_t>(-1)) {
+  for (std::size_t j = 0; j < curves.size(); ++j) {
+    if (j == skip) continue;
+    const auto& P = curves[j].points;
+    const std::size_t n = P.size(), m = curves[j].closed ? n : n - 1;
+    for (std::size_t i = 0; i < m; ++i) {
+      if (segments_cross(a, b, P[i], P[(i + 1) % n])) return true;
+    }
+  }
+  return false;
+}
+
 // Replaces the interval [s0, s1] (arclength; for a closed curve taken modulo the length, s0 < s1 < s0 + L)
 // of a curve by nothing: returns the remaining pieces (open), each with at least 2 points.
 std::vector<Curve> cut_interval(const Curve& c, double s0, double s1) {
@@ -162,18 +166,7 @@ std::vector<Curve> cut_interval(const Curve& c, double s0, double s1) {
   for (std::size_t i = 0; i < m; ++i) S[i + 1] = S[i] + (P[(i + 1) % n] - P[i]).norm();
   const double L = S[m];
   if (!(L > 0)) return {};
-  auto point_at = [&](double s) {
-    if (c.closed) {
-      s = std::fmod(s, L);
-      if (s < 0) s += L;
-    }
-    s = std::clamp(s, 0.0, L);
-    std::size_t i = static_cast<std::size_t>(std::upper_bound(S.begin(), S.begin() + static_cast<long>(m) + 1, s) - S.begin());
-    i = std::clamp<std::size_t>(i, 1, m) - 1;
-    const double len = S[i + 1] - S[i];
-    const double t = len > 0 ? (s - S[i]) / len : 0.0;
-    return Vec2(P[i] + t * (P[(i + 1) % n] - P[i]));
-  };
+  auto point_at = [&](double s) { return geometry::point_at_arclength(c, s); };
   // Points strictly between s1 and s0 + L (closed) or outside [s0, s1] (open), in curve order.
   std::vector<Curve> out;
   if (c.closed) {
@@ -244,39 +237,21 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   const Index nv = in.uv.rows();
   Eigen::MatrixXd attr = Eigen::MatrixXd::Zero(nv, 3);
   {
+    // Per face (flatten's own evaluation): sigma_0 and the channel direction u1; the stripe direction u0 is
+    // perpendicular, so its doubled angle is that of u1 plus pi.
+    VecX s0, s1, ang;
+    flatten::face_fields(in.target_V, in.F, in.uv, s0, s1, ang);
     VecX wsum = VecX::Zero(nv);
     for (Index f = 0; f < F.rows(); ++f) {
-      const Vec2 a = in.uv.row(F(f, 0)), b = in.uv.row(F(f, 1)), c = in.uv.row(F(f, 2));
-      const Vec3 A = in.target_V.row(F(f, 0)), B = in.target_V.row(F(f, 1)), C = in.target_V.row(F(f, 2));
-      // Jacobian of target -> flat in an orthonormal frame of the target triangle.
-      const Vec3 e1 = B - A, e2 = C - A;
-      const Vec3 n = e1.cross(e2);
-      if (n.norm() <= 0) continue;
-      const Vec3 t1 = e1.normalized(), t2 = n.normalized().cross(t1);
-      Mat2 Dt, Du;
-      Dt << e1.dot(t1), e2.dot(t1), e1.dot(t2), e2.dot(t2);
-      Du.col(0) = b - a;
-      Du.col(1) = c - a;
-      const Mat2 J = Du * Dt.inverse();
-      Eigen::JacobiSVD<Mat2> svd(J, Eigen::ComputeFullU);
-      const Vec2 u0 = svd.matrixU().col(0);
-      const double s0 = svd.singularValues()[0];
-      const double phi = std::atan2(u0.y(), u0.x());
-      const double w = std::abs(tri_area(a, b, c));
+      const double w = std::abs(tri_area(in.uv.row(F(f, 0)), in.uv.row(F(f, 1)), in.uv.row(F(f, 2))));
       for (int k = 0; k < 3; ++k) {
-        attr(F(f, k), 0) += w * std::cos(2 * phi);
-        attr(F(f, k), 1) += w * std::sin(2 * phi);
-        attr(F(f, k), 2) += w * s0;
+        attr(F(f, k), 0) -= w * std::cos(2 * ang[f]);
+        attr(F(f, k), 1) -= w * std::sin(2 * ang[f]);
+        attr(F(f, k), 2) += w * s0[f];
         wsum[F(f, k)] += w;
       }
     }
-    for (Index v = 0; v < nv; ++v) {
-      if (wsum[v] > 0) {
-        attr(v, 2) /= wsum[v];
-      } else {
-        attr(v, 2) = 0.5 * (smin + smax);
-      }
-    }
+    for (Index v = 0; v < nv; ++v) attr(v, 2) = wsum[v] > 0 ? attr(v, 2) / wsum[v] : 0.5 * (smin + smax);
   }
   mesh::RefineResult refined = mesh::refine_longest_edge(in.uv, F, attr, spacing / cfg["stripes"]["samples_per_period"].get<double>());
   StripeMesh sm;
@@ -383,6 +358,12 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     const auto& o = boundary.loops[0];
     for (std::size_t i = 0; i < o.size(); ++i) a += o[i].x() * o[(i + 1) % o.size()].y() - o[i].y() * o[(i + 1) % o.size()].x();
     if (a < 0) std::reverse(boundary.loops[0].begin(), boundary.loops[0].end());
+    for (const auto& loop : boundary.loops) {
+      Curve c;
+      c.points = loop;
+      c.closed = true;
+      boundary.curves.push_back(std::move(c));
+    }
   }
 
   const double min_len = cfg["cleanup"]["min_contour_length_mm"].get<double>();
@@ -444,18 +425,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
             }
           }
           // The straight end must not cross another curve.
-          auto crosses_others = [&](const Vec2& a, const Vec2& b) {
-            for (std::size_t cj = 0; cj < curves.size(); ++cj) {
-              if (cj == ci) continue;
-              const auto& P = curves[cj].points;
-              const std::size_t n = P.size(), m = curves[cj].closed ? n : n - 1;
-              for (std::size_t i = 0; i < m; ++i) {
-                if (segments_cross(a, b, P[i], P[(i + 1) % n])) return true;
-              }
-            }
-            return false;
-          };
-          if (k > 0 && crosses_others(boundary.closest(c.points[k]).point, c.points[k])) k = 0;
+          if (k > 0 && crosses_curves(boundary.closest(c.points[k]).point, c.points[k], curves, ci)) k = 0;
           if (k > 0) {
             const BoundaryPoint q = boundary.closest(c.points[k]);
             std::vector<Vec2> pts{q.point};
@@ -525,6 +495,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   // segments meet at less than the bound is replaced by two points on its segments. Reverted for a curve if
   // it would make a crossing.
   const double corner = cfg["cleanup"]["min_corner_angle_deg"].get<double>() * kPi / 180.0;
+  std::vector<std::pair<geometry::SegmentRef, geometry::SegmentRef>> bad;
   if (corner > 0) {
     std::vector<Curve> before = all;
     std::vector<char> changed(all.size(), 0);
@@ -557,9 +528,9 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       c.points = std::move(out);
       if (!c.fixed.empty()) c.fixed = std::move(fx);
     }
-    for (int pass = 0; pass < 3; ++pass) {
-      const auto bad = geometry::find_crossings(all);
-      if (bad.empty()) break;
+    // Revert every blunted curve taking part in a crossing (what is left crossed before, caught below).
+    bad = geometry::find_crossings(all);
+    if (!bad.empty()) {
       for (const auto& pr : bad) {
         for (const auto& sref : {pr.first, pr.second}) {
           const std::size_t ci = static_cast<std::size_t>(sref.curve);
@@ -569,16 +540,16 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
           }
         }
       }
+      bad = geometry::find_crossings(all);
     }
     for (char ch : changed) rep.corners_blunted += ch;
+  } else {
+    bad = geometry::find_crossings(all);
   }
-  {
-    const auto bad = geometry::find_crossings(all);
-    if (!bad.empty()) {
-      const auto& s = bad.front().first;
-      const Vec2 p = all[static_cast<std::size_t>(s.curve)].points[static_cast<std::size_t>(s.segment)];
-      throw_internal(src + ": cleaned wall curves cross near (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")");
-    }
+  if (!bad.empty()) {
+    const auto& sref = bad.front().first;
+    const Vec2 p = all[static_cast<std::size_t>(sref.curve)].points[static_cast<std::size_t>(sref.segment)];
+    throw_internal(src + ": cleaned wall curves cross near (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")");
   }
   for (std::size_t i = loops.size(); i < all.size(); ++i) rep.points_after += static_cast<Index>(all[i].points.size());
   rep.t_cleanup = sw.seconds() - rep.t_fields - rep.t_stripes - rep.t_contours;
@@ -671,18 +642,6 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     }
     for (std::size_t r = 0; r < nr; ++r) any_sealed = any_sealed || sealed[r];
     if (!any_sealed) break;
-    const std::vector<Curve>& cur = all;
-    auto crosses_any = [&](const Vec2& a, const Vec2& b) {
-      // Does the open segment ab cross or touch any curve segment (other than at a and b)?
-      for (const Curve& c : cur) {
-        const std::size_t n = c.points.size(), m = c.closed ? n : n - 1;
-        for (std::size_t i = 0; i < m; ++i) {
-          const Vec2 p = c.points[i], q = c.points[(i + 1) % n];
-          if (segments_cross(a, b, p, q)) return true;
-        }
-      }
-      return false;
-    };
     // Candidates: for every interface point of a sealed channel, the nearest point across the same wall
     // on a fed channel or the boundary; tried shortest first until one runs inside the wall and crosses
     // no curve.
@@ -792,7 +751,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     };
     bool cut = false;
     for (const Cand& c : cands) {
-      if (sdf_at(0.5 * (c.a + c.b)) >= 0 || crosses_any(c.a, c.b)) continue;
+      if (sdf_at(0.5 * (c.a + c.b)) >= 0 || crosses_curves(c.a, c.b, all)) continue;
       if (!make_gap(c)) continue;
       all = std::move(next_all);
       rep.gaps.push_back({0.5 * (c.a.x() + c.b.x()), 0.5 * (c.a.y() + c.b.y())});

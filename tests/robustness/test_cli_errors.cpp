@@ -31,13 +31,7 @@ std::string square_curves(const std::string& extra = "") {
 }
 
 void expect_failure(const std::string& args, int code, const std::string& needle, const fs::path& out) {
-  fs::remove_all(out);
-  const Run r = run("simulate " + args + " --out " + out.string());
-  INFO("args: " << args << "\nstderr: " << r.err);
-  CHECK(r.code == code);
-  CHECK(lines(r.err) == 1);
-  CHECK(r.err.find(needle) != std::string::npos);
-  CHECK_FALSE(fs::exists(out));
+  inflatable::testing::expect_cli_failure("simulate " + args, out, code, needle);
 }
 }  // namespace
 

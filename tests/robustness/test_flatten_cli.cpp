@@ -8,19 +8,11 @@
 #include "../support/sample_paths.hpp"
 
 namespace fs = std::filesystem;
-using inflatable::testing::count_lines;
-using inflatable::testing::run_cli;
 
 namespace {
 void expect_flatten_failure(const std::string& args, int code, const std::string& needle) {
-  const fs::path out = inflatable::testing::scratch_dir("inflatable_flatten_cli") / "out";
-  fs::remove_all(out);
-  const auto r = run_cli("-q flatten " + args + " --out " + out.string());
-  INFO("args: " << args << "\nstderr: " << r.err);
-  CHECK(r.code == code);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.find(needle) != std::string::npos);
-  CHECK_FALSE(fs::exists(out));
+  inflatable::testing::expect_cli_failure("-q flatten " + args,
+                                          inflatable::testing::scratch_dir("inflatable_flatten_cli") / "out", code, needle);
 }
 }  // namespace
 

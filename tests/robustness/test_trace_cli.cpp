@@ -5,13 +5,13 @@
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
+#include <sstream>
 #include <nlohmann/json.hpp>
 #include <string>
 
 #include "../support/cli_run.hpp"
 
 namespace fs = std::filesystem;
-using inflatable::testing::count_lines;
 using inflatable::testing::run_cli;
 
 namespace {
@@ -49,14 +49,8 @@ fs::path write_flatten_dir(const fs::path& d, bool bad_z = false) {
 }
 
 void expect_trace_failure(const std::string& args, int code, const std::string& needle) {
-  const fs::path out = inflatable::testing::scratch_dir("inflatable_trace_cli") / "out";
-  fs::remove_all(out);
-  const auto r = run_cli("-q trace " + args + " --out " + out.string());
-  INFO("args: " << args << "\nstderr: " << r.err);
-  CHECK(r.code == code);
-  CHECK(count_lines(r.err) == 1);
-  CHECK(r.err.find(needle) != std::string::npos);
-  CHECK_FALSE(fs::exists(out));
+  inflatable::testing::expect_cli_failure("-q trace " + args, inflatable::testing::scratch_dir("inflatable_trace_cli") / "out",
+                                          code, needle);
 }
 
 }  // namespace
@@ -98,6 +92,16 @@ TEST_CASE("trace then simulate a small flattening through the CLI", "[cli][trace
   CHECK(fs::exists(sim / "deployed.obj"));
 }
 
+TEST_CASE("simulate of a trace.json whose lifted sheet is missing fails cleanly", "[robustness][cli][trace]") {
+  const fs::path d = inflatable::testing::scratch_dir("inflatable_trace_sim_cli");
+  const fs::path fj = write_flatten_dir(d / "rect_flatten");
+  const fs::path tr = d / "rect_trace";
+  fs::remove_all(tr);
+  REQUIRE(run_cli("-q trace " + fj.string() + " --out " + tr.string()).code == 0);
+  fs::remove(tr / "lifted.obj");
+  inflatable::testing::expect_cli_failure("-q simulate " + (tr / "trace.json").string(), d / "sim", 3, "lifted.obj: cannot open");
+}
+
 TEST_CASE("trace rejects bad inputs with one line, an exit code and no output", "[robustness][cli][trace]") {
   const fs::path d = inflatable::testing::scratch_dir("inflatable_trace_cli");
   SECTION("missing file") { expect_trace_failure((d / "nope" / "flatten.json").string(), 3, "flatten.json: cannot open file"); }
@@ -113,6 +117,26 @@ TEST_CASE("trace rejects bad inputs with one line, an exit code and no output", 
   SECTION("flat map not flat") {
     const fs::path fj = write_flatten_dir(d / "bad_z", true);
     expect_trace_failure(fj.string(), 3, "flat.obj: vertex 60: z = 0.5");
+  }
+  SECTION("flat map and target with different faces") {
+    const fs::path fj = write_flatten_dir(d / "faces");
+    std::ofstream((d / "faces" / "target.obj").string()) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+    expect_trace_failure(fj.string(), 3, "faces differ from");
+  }
+  SECTION("degenerate target face") {
+    const fs::path fj = write_flatten_dir(d / "degenerate");
+    // Collapse target vertex 2 onto vertex 1: the first face (vertices 1, 2, 30) has zero area.
+    std::ifstream in((d / "degenerate" / "target.obj").string());
+    std::stringstream ss;
+    std::string line;
+    int v = 0;
+    while (std::getline(in, line)) {
+      if (line.rfind("v ", 0) == 0 && ++v == 2) line = "v 0 0 0";
+      ss << line << "\n";
+    }
+    in.close();
+    std::ofstream((d / "degenerate" / "target.obj").string()) << ss.str();
+    expect_trace_failure(fj.string(), 3, "target.obj: face 0 has zero area");
   }
   SECTION("unknown config key") {
     const fs::path fj = write_flatten_dir(d / "cfg");

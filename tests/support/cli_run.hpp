@@ -1,5 +1,6 @@
 // Running the real `inflatable` program from tests: exit code and stderr of one invocation.
 #pragma once
+#include <catch2/catch.hpp>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -37,6 +38,19 @@ inline int count_lines(const std::string& s) {
   int n = 0;
   for (char c : s) n += c == '\n';
   return n;
+}
+
+// Runs `inflatable ARGS --out OUT` and checks the error contract: exit code `code`, exactly one line on
+// stderr containing `needle`, and no OUT left behind.
+inline void expect_cli_failure(const std::string& args, const std::filesystem::path& out, int code,
+                               const std::string& needle) {
+  std::filesystem::remove_all(out);
+  const CliRun r = run_cli(args + " --out " + out.string());
+  INFO("args: " << args << "\nstderr: " << r.err);
+  CHECK(r.code == code);
+  CHECK(count_lines(r.err) == 1);
+  CHECK(r.err.find(needle) != std::string::npos);
+  CHECK_FALSE(std::filesystem::exists(out));
 }
 
 }  // namespace inflatable::testing

@@ -74,6 +74,52 @@ TEST_CASE("stripes: the assembled matrix is the stripe energy (with sheet crossi
   for (Index e = 0; e < f.edges.size(); ++e) REQUIRE(f.weight[e] >= 0);
 }
 
+TEST_CASE("stripes: gradient and Hessian of the stripe energy against finite differences", "[trace][stripes]") {
+  // E(x) = x^T A x: gradient 2 A x, Hessian 2 A (the assembled matrix), checked by central differences of
+  // the directly evaluated energy.
+  StripeMesh m = jittered_rectangle(60, 40, 7, 5, 0.2, 13);
+  std::mt19937 rng(17);
+  std::uniform_real_distribution<double> U(-1, 1);
+  for (Index v = 0; v < m.V.rows(); ++v) m.angle[v] = 0.2 + 0.8 * U(rng) + (U(rng) > 0 ? M_PI : 0.0);
+  StripeOptions o;
+  o.spacing_mm = 15;
+  const StripeField f = stripe_geometry(m, o);
+  const StripeSystem sys = stripe_system(m, f);
+  const Index n = m.V.rows();
+  VecX x(2 * n), g;
+  for (Index i = 0; i < 2 * n; ++i) x[i] = U(rng);
+  auto energy = [&](const VecX& y) {
+    std::vector<Cplx> psi(static_cast<std::size_t>(n));
+    for (Index v = 0; v < n; ++v) psi[static_cast<std::size_t>(v)] = Cplx(y[2 * v], y[2 * v + 1]);
+    return stripe_energy(m, f, psi);
+  };
+  inflatable::solve::symmetric_multiply(sys.pattern, sys.values, x, g);
+  g *= 2.0;  // gradient of x^T A x
+  const double h = 1e-5;
+  for (Index i = 0; i < 2 * n; ++i) {
+    VecX xp = x, xm = x;
+    xp[i] += h;
+    xm[i] -= h;
+    REQUIRE((energy(xp) - energy(xm)) / (2 * h) == Approx(g[i]).margin(1e-7));
+  }
+  // Hessian columns: central differences of the gradient 2 A x must equal 2 A e_j, and 2 A e_j must equal
+  // the second differences of the energy itself.
+  for (Index j = 0; j < 2 * n; j += 3) {
+    VecX e = VecX::Zero(2 * n), Ae;
+    e[j] = 1;
+    inflatable::solve::symmetric_multiply(sys.pattern, sys.values, e, Ae);
+    for (Index i = 0; i < 2 * n; i += 2) {
+      VecX pp = x, pm = x, mp = x, mm = x;
+      pp[i] += h, pp[j] += h;
+      pm[i] += h, pm[j] -= h;
+      mp[i] -= h, mp[j] += h;
+      mm[i] -= h, mm[j] -= h;
+      const double fd = (energy(pp) - energy(pm) - energy(mp) + energy(mm)) / (4 * h * h);
+      REQUIRE(fd == Approx(2 * Ae[i]).margin(1e-4));
+    }
+  }
+}
+
 TEST_CASE("stripes: a constant field gives the exact plane wave", "[trace][stripes]") {
   const double angle = 0.4, spacing = 20;
   StripeMesh m = jittered_rectangle(200, 120, 41, 25, angle, 3);

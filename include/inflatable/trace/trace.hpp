@@ -8,7 +8,8 @@
 //   3. Signed distance to the walls |pi - theta| - c(sigma_0)/2 and its zero set (trace/contours.hpp),
 //      sampled finely only in the triangles it may cross.
 //   4. Clean-up: drop short contours, trim walls meeting the boundary at a glancing angle, simplify to a
-//      tolerance and an edge length without creating crossings, remove points crowding another curve.
+//      tolerance and an edge length without creating crossings, remove points crowding another curve,
+//      blunt sharp corners (wall tips at forks).
 //   5. Regions classified by the field; channels sealed off from the sheet boundary are opened by a
 //      short gap through the wall to a fed channel or to the boundary (repeated until every channel is
 //      fed); channels too small to inflate are fused.
