@@ -35,7 +35,7 @@ const Json& default_config() {
       "bending":   [7.42e-4, 3.71e-4, 1.85e-4, 9.27e-5, 4.64e-5]
     },
     "newton": { "max_iterations": 2000, "grad_tol": 1e-9, "projection": "adaptive", "beta": 1e-4, "blas_threads": 1, "ordering": "metis",
-                "energy_rtol": 1e-4, "energy_window": 10 },
+                "energy_rtol": 1e-3, "energy_window": 10 },
     "report": { "range_margin": 0.01, "sigma1_tolerance": 0.01 }
   })");
   return d;
@@ -358,13 +358,16 @@ FlattenResult run_flatten(const MatX3& V_in, const MatX3i& F_in, const std::stri
   for (Index v = 0; v < uv.rows(); ++v) x.segment<2>(2 * v) = uv.row(v).transpose();
   run_rounds(std::move(coarse), res.range, schedule, fixed, cfg, 0, x, res.rounds, progress);
   for (int k = 1; k <= levels; ++k) {
-    // New vertices sit on the old edges (mesh_edges order): start them at the edge midpoints in uv.
-    const mesh::MeshEdges edges = mesh::mesh_edges(meshes[k - 1].F);
-    const Index n_old = meshes[k - 1].V.rows();
+    // Prolongation by the same Loop masks that made the finer target (Loop subdivision is linear in the
+    // vertex data and depends only on the connectivity): the fine map starts as the subdivided coarse map,
+    // so its Jacobians match the smoothed fine target (edge midpoints started at 5x the energy).
+    mesh::TriMesh uv_mesh;
+    uv_mesh.F = meshes[k - 1].F;
+    uv_mesh.V = MatX3::Zero(meshes[k - 1].V.rows(), 3);
+    for (Index v = 0; v < uv_mesh.V.rows(); ++v) uv_mesh.V.row(v).head<2>() = x.segment<2>(2 * v).transpose();
+    const mesh::TriMesh uv_fine = mesh::loop_subdivide(uv_mesh, 1);
     VecX xf(2 * meshes[k].V.rows());
-    xf.head(2 * n_old) = x;
-    for (Index e = 0; e < edges.size(); ++e)
-      xf.segment<2>(2 * (n_old + e)) = 0.5 * (x.segment<2>(2 * edges.vertices[e][0]) + x.segment<2>(2 * edges.vertices[e][1]));
+    for (Index v = 0; v < uv_fine.V.rows(); ++v) xf.segment<2>(2 * v) = uv_fine.V.row(v).head<2>().transpose();
     x = std::move(xf);
     if (progress) progress("curvature", -1, nullptr);
     run_rounds(make_level(meshes[k].V / L, meshes[k].F, cfg), res.range, {schedule.back()}, fixed, cfg, k, x,

@@ -11,22 +11,35 @@
 namespace inflatable::solve {
 
 namespace {
-// Limits the OpenMP thread count (and so OpenBLAS's, OpenMP variant) for the lifetime of the guard.
-class BlasThreads {
- public:
-  explicit BlasThreads(int n) : saved_(omp_get_max_threads()), active_(n > 0) {
-    if (active_) omp_set_num_threads(n);
+// Runs a CHOLMOD call with its OpenMP use under control.
+//
+// CHOLMOD 3 (SuiteSparse 5, Debian 12) opens its supernodal loops with a hard-coded
+// `num_threads(CHOLMOD_OMP_NUM_THREADS)` = 4, which ignores omp_set_num_threads. On a 2-core machine
+// every supernode then wakes 4 threads through futexes: measured 550 000 context switches and 40 %
+// system time on a 33 000-DoF sheet. With n = 1 the call runs on the master thread of an active
+// 2-thread region with max-active-levels 1, so every nested region inside CHOLMOD and OpenBLAS
+// (OpenMP variant) is serialised; the second thread waits at the barrier. With n > 1 the OpenMP thread
+// count is set to n for the call (CHOLMOD's own loops still ask for 4).
+template <class F>
+auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
+  if (n == 1 && omp_get_max_threads() > 1 && !omp_in_parallel()) {
+    const int saved_levels = omp_get_max_active_levels();
+    omp_set_max_active_levels(1);
+    decltype(f()) result{};
+#pragma omp parallel num_threads(2)
+    {
+#pragma omp master
+      result = f();
+    }
+    omp_set_max_active_levels(saved_levels);
+    return result;
   }
-  ~BlasThreads() {
-    if (active_) omp_set_num_threads(saved_);
-  }
-  BlasThreads(const BlasThreads&) = delete;
-  BlasThreads& operator=(const BlasThreads&) = delete;
-
- private:
-  int saved_;
-  bool active_;
-};
+  const int saved = omp_get_max_threads();
+  if (n > 0) omp_set_num_threads(n);
+  auto result = f();
+  if (n > 0) omp_set_num_threads(saved);
+  return result;
+}
 }  // namespace
 
 struct CholmodSolver::Impl {
@@ -93,8 +106,7 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   for (Index j = 0; j <= p.n; ++j) cp[j] = static_cast<SuiteSparse_long>(p.col_ptr[j]);
   for (Index k = 0; k < p.nnz(); ++k) ri[k] = static_cast<SuiteSparse_long>(p.row_idx[k]);
   std::memset(m.A->x, 0, sizeof(double) * static_cast<size_t>(p.nnz()));
-  BlasThreads threads(blas_threads_);
-  m.L = cholmod_l_analyze(m.A, &m.c);
+  m.L = with_cholmod_threads(blas_threads_, [&] { return cholmod_l_analyze(m.A, &m.c); });
   if (!m.L || m.c.status < CHOLMOD_OK)
     throw_internal("CHOLMOD: symbolic analysis failed (status " + std::to_string(m.c.status) + ")");
 }
@@ -106,8 +118,8 @@ bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
     throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
   std::memcpy(m.A->x, values.data(), sizeof(double) * values.size());
   double beta[2] = {shift, 0.0};
-  BlasThreads threads(blas_threads_);
-  const int ok = cholmod_l_factorize_p(m.A, beta, nullptr, 0, m.L, &m.c);
+  const int ok =
+      with_cholmod_threads(blas_threads_, [&] { return cholmod_l_factorize_p(m.A, beta, nullptr, 0, m.L, &m.c); });
   m.factor_ok = ok && m.c.status == CHOLMOD_OK && m.L->minor == m.L->n;
   if (!m.factor_ok && m.c.status != CHOLMOD_NOT_POSDEF && m.c.status < CHOLMOD_OK)
     throw_internal("CHOLMOD: numeric factorization failed (status " + std::to_string(m.c.status) + ")");
@@ -127,8 +139,7 @@ void CholmodSolver::solve(const VecX& b, VecX& x) const {
   B.x = const_cast<double*>(b.data());
   B.xtype = CHOLMOD_REAL;
   B.dtype = CHOLMOD_DOUBLE;
-  BlasThreads threads(blas_threads_);
-  cholmod_dense* X = cholmod_l_solve(CHOLMOD_A, m.L, &B, &m.c);
+  cholmod_dense* X = with_cholmod_threads(blas_threads_, [&] { return cholmod_l_solve(CHOLMOD_A, m.L, &B, &m.c); });
   if (!X) throw_internal("CHOLMOD: solve failed");
   x = Eigen::Map<VecX>(static_cast<double*>(X->x), m.n);
   cholmod_l_free_dense(&X, &m.c);

@@ -30,9 +30,11 @@ class CholmodSolver {
   // Nonzeros of the factor L (after analyze / factorize).
   double factor_nnz() const;
   std::string ordering_name() const;
-  // Threads the (OpenMP) BLAS may use inside CHOLMOD. Default 1: on the 2-core reference machine the
-  // supernodal factorization of 33k and 341k DoF sheets was 4-5x SLOWER with 2 BLAS threads (many small
-  // dense kernels, thread start-up and spin-wait dominate); 0 = the OpenMP default.
+  // Threads CHOLMOD and its (OpenMP) BLAS may use. Default 1: the call runs serialised inside an active
+  // 2-thread OpenMP region (see cholmod.cpp), because Debian's CHOLMOD 3 opens its supernodal loops with a
+  // hard-coded 4 threads; on the 2-core reference machine that oversubscription made the factorization
+  // 1.5x slower (futex storms, 40 % system time). n > 1 sets the OpenMP thread count for the call (CHOLMOD's
+  // own loops still ask for 4); 0 = the OpenMP default.
   void set_blas_threads(int n) { blas_threads_ = n; }
 
  private:
