@@ -125,6 +125,7 @@ int run(const TraceArgs& a) {
                   {"eigenvalue_per_mm2", t.stripe_eigenvalue},
                   {"relative_residual", t.stripe_residual}};
   j["singularities"] = {{"direction_field", t.field_singularities}, {"stripe_forks", t.stripe_forks}};
+  j["equalize"] = {{"passes", t.equalize_passes}};
   j["contours"] = {{"subdivisions", t.contour_subdivisions},
                    {"faces_refined", t.contour_faces_refined},
                    {"samples", t.contour_samples},
@@ -157,9 +158,14 @@ int run(const TraceArgs& a) {
   j["wall_fraction_check"] = {{"cells", t.fraction_cells},
                               {"cells_within_10pct", t.fraction_cells_within_10pct},
                               {"max_relative_deviation", t.fraction_max_rel_dev},
-                              {"mean_relative_deviation", t.fraction_mean_rel_dev}};
+                              {"mean_relative_deviation", t.fraction_mean_rel_dev},
+                              {"windows", t.fraction_windows},
+                              {"windows_within_10pct", t.fraction_windows_within_10pct},
+                              {"window_max_relative_deviation", t.fraction_window_max_rel_dev},
+                              {"window_mean_relative_deviation", t.fraction_window_mean_rel_dev}};
   j["threads"] = num_threads();
-  j["timings_s"] = {{"fields_and_refinement", t.t_fields}, {"stripes", t.t_stripes}, {"contours", t.t_contours},
+  j["timings_s"] = {{"fields_and_refinement", t.t_fields}, {"stripes", t.t_stripes}, {"equalize", t.t_equalize},
+                    {"contours", t.t_contours},
                     {"cleanup", t.t_cleanup},             {"regions", t.t_regions}, {"mesh", t.t_mesh},
                     {"lift", t.t_lift},                   {"checks", t.t_checks},   {"total", total.seconds()}};
   j["config"] = cfg;

@@ -33,6 +33,7 @@ const Json& default_config() {
     "stripes": {"spacing_mm": 0, "samples_per_period": 8, "max_iterations": 60, "tolerance": 1e-10, "seed": 1234567,
                 "ordering": "amd"},
     "contours": {"resolution_mm": 0.4},
+    "equalize": {"iterations": 0, "sheet_rounds": 2, "radius_fraction": 1.0, "max_factor": 1.6, "tolerance": 0.03},
     "cleanup": {"min_contour_length_mm": 10, "glancing_angle_deg": 45, "min_corner_angle_deg": 30, "trim_distance_fraction": 0.2,
                 "edge_length_mm": 4, "tolerance_mm": 0.1, "merge_distance_fraction": 0.05,
                 "boundary_snap_fraction": 0},
@@ -40,7 +41,7 @@ const Json& default_config() {
               "min_channel_width_fraction": 0.15},
     "meshing": {"max_area_mm2": 0, "min_angle_deg": 20, "wall_interior_vertices": false, "wall_min_angle": true,
                 "spurious_edge_min_rel_length": 0.3},
-    "check": {"cell_spacings": 3, "min_cell_coverage": 0.9}
+    "check": {"cell_spacings": 3, "window_spacings": 1.5, "min_cell_coverage": 0.9}
   })");
   return j;
 }
@@ -54,6 +55,11 @@ const std::vector<ConfigRule>& config_rules() {
       {"/stripes/seed", T::Integer, 0, 4294967295.0, false, {}, "seed of the random start vector (the result is deterministic for a seed)"},
       {"/stripes/ordering", T::String, 0, 0, false, {"amd", "metis", "nesdis", "auto"}, "fill-reducing ordering of the stripe system's factorization"},
       {"/contours/resolution_mm", T::Number, 0, 1e3, true, {}, "sample spacing of the wall distance near the walls (mm)"},
+      {"/equalize/iterations", T::Integer, 0, 100, false, {}, "wall-width equalization rounds on the stripe field itself (16 samples per triangle) before the first tracing; off by default (the sheet rounds measure exact areas)"},
+      {"/equalize/sheet_rounds", T::Integer, 0, 100, false, {}, "re-trace this many times, each with the widths corrected from the wall faces of the sheet just built (clean-up included); 0 = the width c(sigma_0) everywhere"},
+      {"/equalize/radius_fraction", T::Number, 0, 100, true, {}, "standard deviation of the equalization window, x spacing"},
+      {"/equalize/tolerance", T::Number, 0, 1, false, {}, "relative deviation of the windowed wall fraction left alone (larger ones are corrected down to it)"},
+      {"/equalize/max_factor", T::Number, 1, 10, false, {}, "the width may change by at most this factor either way"},
       {"/cleanup/min_contour_length_mm", T::Number, 0, 1e6, false, {}, "drop wall contours shorter than this (mm)"},
       {"/cleanup/glancing_angle_deg", T::Number, 0, 90, false, {}, "trim wall ends meeting the sheet boundary at a smaller angle (deg; 0 = off)"},
       {"/cleanup/min_corner_angle_deg", T::Number, 0, 90, false, {}, "blunt sharper corners of the curves (wall tips at stripe forks) by cutting them off (deg; 0 = off)"},
@@ -72,7 +78,8 @@ const std::vector<ConfigRule>& config_rules() {
       {"/meshing/wall_min_angle", T::Boolean, 0, 0, false, {}, "refine walls for the angle bound only: interior wall vertices only where thin walls need them"},
       {"/meshing/spurious_edge_min_rel_length", T::Number, 0, 1e3, false, {}, "split channel edges joining two fused vertices longer than this x mean edge"},
       {"/check/cell_spacings", T::Number, 0.5, 1e3, false, {}, "wall-fraction check: square cells of this many spacings"},
-      {"/check/min_cell_coverage", T::Number, 0, 1, false, {}, "wall-fraction check: only cells covered by the sheet to at least this fraction"},
+      {"/check/window_spacings", T::Number, 0.25, 1e3, false, {}, "wall-fraction check: also in Gaussian windows of this standard deviation (x spacing) on a grid of one spacing"},
+      {"/check/min_cell_coverage", T::Number, 0, 1, false, {}, "wall-fraction check: only cells (windows: weight) covered by the sheet to at least this fraction"},
   };
   return r;
 }
@@ -103,6 +110,165 @@ int count_clusters(const MatX3i& F, const std::vector<char>& flag) {
   for (Index f = 0; f < F.rows(); ++f) n += flag[static_cast<std::size_t>(f)] && find(static_cast<int>(f)) == f;
   return n;
 }
+
+// Wall-width equalization (README, trace method step 7). With the width c(sigma_0) in phase units the
+// walls take the asked share of the area wherever the phase runs evenly; around stripe forks it does not
+// (the phase stalls short of pi in a widened channel, or a wall thins to its tip), and the clean-up (short
+// contours dropped, tips blunted) removes a little more there.
+// The equalizer keeps a width factor per stripe-mesh vertex. A round compares, in a Gaussian window
+// around each vertex (standard deviation sigma; masses splatted bilinearly on a grid of sigma / 8 and
+// convolved separably), the wall area achieved with the current widths to the area c(sigma_0) / 2 pi
+// asks for, and multiplies the factor by their ratio beyond the tolerance (clamped to [1/max, max]),
+// fading the correction out where the window is cut by the sheet boundary. Field rounds measure the
+// stripe field's own wall indicator (16 samples per face); a sheet round measures the wall faces of a
+// traced sheet, clean-up included. A window of one period suppresses the stripes' own period in the
+// average (response exp(-2 pi^2 sigma^2 / spacing^2) ~ 3e-9), so a regular field keeps c(sigma_0).
+class WidthEqualizer {
+ public:
+  WidthEqualizer(const StripeMesh& sm, const VecX& asked, double sigma_mm, double max_factor, double tolerance)
+      : sm_(sm), asked_(asked), cw_(asked), factor_(VecX::Ones(sm.V.rows())), sigma_(sigma_mm), max_(max_factor),
+        tol_(tolerance) {
+    for (Index v = 0; v < sm.V.rows(); ++v) box_.extend(sm.V.row(v).transpose());
+    // Grid of sigma / 8 with a margin of 3 sigma, so windows near the sheet boundary are not clipped.
+    h_ = sigma_ / 8.0;
+    margin_ = 3.0 * sigma_;
+    gx_ = static_cast<long>((box_.sizes().x() + 2 * margin_) / h_) + 2;
+    gy_ = static_cast<long>((box_.sizes().y() + 2 * margin_) / h_) + 2;
+    const Index nf = sm.F.rows();
+    area_.resize(static_cast<std::size_t>(nf));
+    centroid_.resize(static_cast<std::size_t>(nf));
+    std::vector<double> ask(static_cast<std::size_t>(nf));
+    for (Index f = 0; f < nf; ++f) {
+      const Vec2 a = sm.V.row(sm.F(f, 0)).transpose(), b = sm.V.row(sm.F(f, 1)).transpose(), c = sm.V.row(sm.F(f, 2)).transpose();
+      area_[static_cast<std::size_t>(f)] = std::abs(tri_area(a, b, c));
+      centroid_[static_cast<std::size_t>(f)] = (a + b + c) / 3.0;
+      ask[static_cast<std::size_t>(f)] = area_[static_cast<std::size_t>(f)] * (asked[sm.F(f, 0)] + asked[sm.F(f, 1)] + asked[sm.F(f, 2)]) / (6.0 * kPi);
+    }
+    area_s_ = smooth(splat(centroid_, area_));
+    ask_s_ = smooth(splat(centroid_, ask));
+  }
+
+  const VecX& widths() const { return cw_; }
+
+  void field_round(const StripeField& sf) {
+    // 16 sub-triangle centroids of the 4x4 split (midpoint rule).
+    std::vector<Vec3> bs;
+    constexpr int n = 4;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; i + j < n; ++j) {
+        const double u = (i + 1.0 / 3.0) / n, w = (j + 1.0 / 3.0) / n;
+        bs.emplace_back(1 - u - w, u, w);
+        if (i + j <= n - 2) {
+          const double u2 = (i + 2.0 / 3.0) / n, w2 = (j + 2.0 / 3.0) / n;
+          bs.emplace_back(1 - u2 - w2, u2, w2);
+        }
+      }
+    const Index nf = sm_.F.rows();
+    std::vector<double> got(static_cast<std::size_t>(nf));
+#pragma omp parallel for schedule(static)
+    for (Index f = 0; f < nf; ++f) {
+      int in = 0;
+      for (const Vec3& b : bs) {
+        const double c = b[0] * cw_[sm_.F(f, 0)] + b[1] * cw_[sm_.F(f, 1)] + b[2] * cw_[sm_.F(f, 2)];
+        in += wall_sdf(stripe_phase(sm_, sf, f, b), c) < 0;
+      }
+      got[static_cast<std::size_t>(f)] = area_[static_cast<std::size_t>(f)] * in / static_cast<double>(bs.size());
+    }
+    update(smooth(splat(centroid_, got)));
+  }
+
+  void sheet_round(const sheet::SheetMesh& S) {
+    std::vector<Vec2> pts;
+    std::vector<double> wall;
+    for (Index f = 0; f < S.num_faces(); ++f) {
+      if (!S.is_wall_face(f)) continue;
+      const Vec2 a = S.V.row(S.F(f, 0)).transpose(), b = S.V.row(S.F(f, 1)).transpose(), c = S.V.row(S.F(f, 2)).transpose();
+      pts.push_back((a + b + c) / 3.0);
+      wall.push_back(std::abs(tri_area(a, b, c)));
+    }
+    update(smooth(splat(pts, wall)));
+  }
+
+ private:
+  // Bilinear splat of point masses onto the grid (first-order exact positions).
+  std::vector<double> splat(const std::vector<Vec2>& p, const std::vector<double>& m) const {
+    std::vector<double> g(static_cast<std::size_t>(gx_ * gy_), 0.0);
+    for (std::size_t k = 0; k < p.size(); ++k) {
+      const double x = (p[k].x() - box_.min().x() + margin_) / h_, y = (p[k].y() - box_.min().y() + margin_) / h_;
+      const long i = std::clamp(static_cast<long>(std::floor(x)), 0L, gx_ - 2), j = std::clamp(static_cast<long>(std::floor(y)), 0L, gy_ - 2);
+      const double fx = std::clamp(x - static_cast<double>(i), 0.0, 1.0), fy = std::clamp(y - static_cast<double>(j), 0.0, 1.0);
+      g[static_cast<std::size_t>(j * gx_ + i)] += m[k] * (1 - fx) * (1 - fy);
+      g[static_cast<std::size_t>(j * gx_ + i + 1)] += m[k] * fx * (1 - fy);
+      g[static_cast<std::size_t>((j + 1) * gx_ + i)] += m[k] * (1 - fx) * fy;
+      g[static_cast<std::size_t>((j + 1) * gx_ + i + 1)] += m[k] * fx * fy;
+    }
+    return g;
+  }
+
+  // Separable Gaussian convolution (standard deviation sigma), truncated at 3 sigma.
+  std::vector<double> smooth(const std::vector<double>& g) const {
+    const long r = static_cast<long>(std::ceil(3.0 * sigma_ / h_));
+    std::vector<double> kernel(static_cast<std::size_t>(2 * r + 1));
+    for (long k = -r; k <= r; ++k) kernel[static_cast<std::size_t>(k + r)] = std::exp(-0.5 * std::pow(static_cast<double>(k) * h_ / sigma_, 2));
+    std::vector<double> t(g.size(), 0.0), out(g.size(), 0.0);
+#pragma omp parallel for schedule(static)
+    for (long j = 0; j < gy_; ++j)
+      for (long i = 0; i < gx_; ++i) {
+        double acc = 0;
+        for (long k = std::max(-r, -i); k <= std::min(r, gx_ - 1 - i); ++k) acc += kernel[static_cast<std::size_t>(k + r)] * g[static_cast<std::size_t>(j * gx_ + i + k)];
+        t[static_cast<std::size_t>(j * gx_ + i)] = acc;
+      }
+#pragma omp parallel for schedule(static)
+    for (long j = 0; j < gy_; ++j)
+      for (long i = 0; i < gx_; ++i) {
+        double acc = 0;
+        for (long k = std::max(-r, -j); k <= std::min(r, gy_ - 1 - j); ++k) acc += kernel[static_cast<std::size_t>(k + r)] * t[static_cast<std::size_t>((j + k) * gx_ + i)];
+        out[static_cast<std::size_t>(j * gx_ + i)] = acc;
+      }
+    return out;
+  }
+
+  double sample(const std::vector<double>& g, const Vec2& p) const {
+    const double x = (p.x() - box_.min().x() + margin_) / h_, y = (p.y() - box_.min().y() + margin_) / h_;
+    const long i = std::clamp(static_cast<long>(std::floor(x)), 0L, gx_ - 2), j = std::clamp(static_cast<long>(std::floor(y)), 0L, gy_ - 2);
+    const double fx = std::clamp(x - static_cast<double>(i), 0.0, 1.0), fy = std::clamp(y - static_cast<double>(j), 0.0, 1.0);
+    return (1 - fx) * (1 - fy) * g[static_cast<std::size_t>(j * gx_ + i)] + fx * (1 - fy) * g[static_cast<std::size_t>(j * gx_ + i + 1)] +
+           (1 - fx) * fy * g[static_cast<std::size_t>((j + 1) * gx_ + i)] + fx * fy * g[static_cast<std::size_t>((j + 1) * gx_ + i + 1)];
+  }
+
+  void update(const std::vector<double>& got_s) {
+    const Index nv = sm_.V.rows();
+    // Full window weight of one unit of area per grid cell: the discrete Gaussian's sum, (sum_k kernel)^2 h^2.
+    const long r = static_cast<long>(std::ceil(3.0 * sigma_ / h_));
+    double ks = 0;
+    for (long k = -r; k <= r; ++k) ks += std::exp(-0.5 * std::pow(static_cast<double>(k) * h_ / sigma_, 2));
+    const double full = ks * ks * h_ * h_;
+    for (Index v = 0; v < nv; ++v) {
+      const Vec2 p = sm_.V.row(v).transpose();
+      const double sa = sample(ask_s_, p), sg = sample(got_s, p);
+      // A window cut by the sheet boundary holds a partial period whose share depends on where the
+      // stripes meet the boundary, not on the walls: no correction at coverage <= 0.85 (about one sigma
+      // from a straight boundary), full from 0.97 (two sigma).
+      const double cov = sample(area_s_, p) / full;
+      const double t = std::clamp((cov - 0.85) / 0.12, 0.0, 1.0);
+      // Deviations within the tolerance are left alone (a regular field keeps exactly c(sigma_0)); larger
+      // ones are corrected down to the tolerance.
+      double ratio = sg > 0 ? sa / sg : max_;
+      ratio = ratio > 1 ? std::max(1.0, ratio / (1 + tol_)) : std::min(1.0, ratio * (1 + tol_));
+      factor_[v] = std::clamp(factor_[v] * std::pow(ratio, t * t * (3 - 2 * t)), 1.0 / max_, max_);
+      cw_[v] = std::min(asked_[v] * factor_[v], kPi);
+    }
+  }
+
+  const StripeMesh& sm_;
+  VecX asked_, cw_, factor_;
+  double sigma_, max_, tol_, h_ = 1, margin_ = 0;
+  Eigen::AlignedBox2d box_;
+  long gx_ = 2, gy_ = 2;
+  std::vector<double> area_;
+  std::vector<Vec2> centroid_;
+  std::vector<double> area_s_, ask_s_;
+};
 
 struct BoundaryPoint {
   int loop = -1, segment = -1;
@@ -291,11 +457,27 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   }
   rep.t_stripes = sw.seconds() - rep.t_fields;
 
-  // --- 3. contours -----------------------------------------------------------------------------------------
-  phase("contours");
+  // --- 3. wall widths, then (per pass) contours, clean-up, regions and the sheet mesh ----------------------
+  phase("equalize");
   VecX cw_asked(sm.V.rows());
   for (Index v = 0; v < sm.V.rows(); ++v) cw_asked[v] = canonical_wall_width(sm.sigma[v]);
-  const VecX& cw = cw_asked;  // canonical wall widths used by the wall distance
+  // Wall widths used by the wall distance: the canonical ones, equalized around stripe forks (field rounds
+  // first; each sheet round re-traces with widths corrected from the sheet just built).
+  WidthEqualizer equalizer(sm, cw_asked, cfg["equalize"]["radius_fraction"].get<double>() * spacing,
+                           cfg["equalize"]["max_factor"].get<double>(), cfg["equalize"]["tolerance"].get<double>());
+  for (int r = 0; r < cfg["equalize"]["iterations"].get<int>(); ++r) equalizer.field_round(sf);
+  const int sheet_rounds = cfg["equalize"]["sheet_rounds"].get<int>();
+  double t_equalize = sw.seconds() - rep.t_fields - rep.t_stripes;
+  geometry::TriangleLocator stripe_loc(sm.V, sm.F);
+  sheet::Layout layout;
+  const TraceReport base = rep;
+  double t_contours = 0, t_cleanup = 0, t_regions = 0, t_mesh = 0;
+  for (int pass = 0;; ++pass) {
+  rep = base;
+  rep.equalize_passes = pass + 1;
+  Stopwatch tp;
+  phase("contours");
+  const VecX& cw = equalizer.widths();
   auto sdf = [&](Index f, const Vec3& b) {
     const double c = b[0] * cw[sm.F(f, 0)] + b[1] * cw[sm.F(f, 1)] + b[2] * cw[sm.F(f, 2)];
     return wall_sdf(stripe_phase(sm, sf, f, b), c);
@@ -331,7 +513,8 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   rep.contour_samples = cst.samples_evaluated;
   rep.contours = static_cast<int>(raw.size());
   for (const auto& c : raw) rep.contours_closed += c.closed;
-  rep.t_contours = sw.seconds() - rep.t_fields - rep.t_stripes;
+  t_contours += tp.seconds();
+  tp = Stopwatch();
 
   // --- 4. clean-up ---------------------------------------------------------------------------------------
   phase("cleanup");
@@ -552,11 +735,11 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     throw_internal(src + ": cleaned wall curves cross near (" + std::to_string(p.x()) + ", " + std::to_string(p.y()) + ")");
   }
   for (std::size_t i = loops.size(); i < all.size(); ++i) rep.points_after += static_cast<Index>(all[i].points.size());
-  rep.t_cleanup = sw.seconds() - rep.t_fields - rep.t_stripes - rep.t_contours;
+  t_cleanup += tp.seconds();
+  tp = Stopwatch();
 
   // --- 5. regions and sealed channels --------------------------------------------------------------------
   phase("regions");
-  geometry::TriangleLocator stripe_loc(sm.V, sm.F);
   auto sdf_at = [&](const Vec2& p) {
     const geometry::Location L = stripe_loc.locate(p);
     return sdf(L.face, L.bary);
@@ -773,7 +956,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     if (round + 1 == max_rounds) spdlog::warn("{}: loop breaking stopped after {} gaps; some channels may stay sealed", src, rep.loops_broken);
   }
 
-  sheet::Layout layout = to_layout(all);
+  layout = to_layout(all);
   for (std::size_t r = 0; r < cl.seg.regions.size(); ++r) {
     const auto& R = cl.seg.regions[r];
     if (cl.kind[r] == RKind::Wall) {
@@ -792,7 +975,8 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     if (std::find(layout.fused_seeds.begin(), layout.fused_seeds.end(), p) == layout.fused_seeds.end()) layout.fused_seeds.push_back(p);
   }
   rep.walls = static_cast<int>(layout.walls.size());
-  rep.t_regions = sw.seconds() - rep.t_fields - rep.t_stripes - rep.t_contours - rep.t_cleanup;
+  t_regions += tp.seconds();
+  tp = Stopwatch();
 
   // --- 6. mesh and lift ------------------------------------------------------------------------------------
   phase("mesh");
@@ -803,8 +987,19 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   mo.wall_min_angle = cfg["meshing"]["wall_min_angle"].get<bool>();
   mo.spurious_edge_min_rel_length = cfg["meshing"]["spurious_edge_min_rel_length"].get<double>();
   res.sheet = sheet::mesh_layout(layout, mo);
-  const double t_before_mesh = rep.t_fields + rep.t_stripes + rep.t_contours + rep.t_cleanup + rep.t_regions;
-  rep.t_mesh = sw.seconds() - t_before_mesh;
+  t_mesh += tp.seconds();
+  if (pass >= sheet_rounds) break;
+  Stopwatch te;
+  phase("equalize");
+  equalizer.sheet_round(res.sheet);
+  t_equalize += te.seconds();
+  }
+  rep.t_equalize = t_equalize;
+  rep.t_contours = t_contours;
+  rep.t_cleanup = t_cleanup;
+  rep.t_regions = t_regions;
+  rep.t_mesh = t_mesh;
+  const double t_before_mesh = rep.t_fields + rep.t_stripes + rep.t_equalize + rep.t_contours + rep.t_cleanup + rep.t_regions;
 
   phase("lift");
   {
@@ -901,6 +1096,9 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     // the figures do not depend on the thread count.
     // A sample row lies in one row of cells: store 3 numbers per cell of that row.
     std::vector<std::vector<double>> part(static_cast<std::size_t>(rows));
+    const std::size_t nsamp = static_cast<std::size_t>(rows * cols);
+    std::vector<char> sample_in(nsamp, 0), sample_wall(nsamp, 0);
+    std::vector<float> sample_ask(nsamp, 0.0f);
 #pragma omp parallel for schedule(dynamic, 4)
     for (long j = 0; j < rows; ++j) {
       std::vector<double>& acc = part[static_cast<std::size_t>(j)];
@@ -913,6 +1111,10 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
         const double c = lt.bary[0] * cw_asked[sm.F(lt.face, 0)] + lt.bary[1] * cw_asked[sm.F(lt.face, 1)] +
                          lt.bary[2] * cw_asked[sm.F(lt.face, 2)];
         const std::size_t k = cell_of(p) % static_cast<std::size_t>(nx);
+        const std::size_t q = static_cast<std::size_t>(j * cols + i);
+        sample_in[q] = 1;
+        sample_wall[q] = S.is_wall_face(ls.face) ? 1 : 0;
+        sample_ask[q] = static_cast<float>(c / (2 * kPi));
         acc[3 * k] += 1;
         acc[3 * k + 1] += S.is_wall_face(ls.face) ? 1 : 0;
         acc[3 * k + 2] += c / (2 * kPi);
@@ -952,6 +1154,54 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       sum_dev += dev;
     }
     rep.fraction_mean_rel_dev = rep.fraction_cells > 0 ? sum_dev / rep.fraction_cells : 0;
+
+    // The same fraction in Gaussian windows (standard deviation window_spacings x spacing) centred on a
+    // grid of one spacing, counted where the sheet covers at least min_cell_coverage of the window's
+    // weight. A hard cell holding a non-integer number of periods of parallel walls measures the
+    // alignment as much as the walls (2.86 periods in a 60 mm cell: between -25 % and +6 % of the true
+    // fraction, by where the walls fall); the Gaussian's response at the stripe period,
+    // exp(-2 pi^2 s^2 / spacing^2), is ~1e-19 for s = 1.5 spacings, so the window measures the walls.
+    const double ws = cfg["check"]["window_spacings"].get<double>() * spacing;
+    const long reach = static_cast<long>(std::ceil(3.0 * ws / h));
+    const long gx = static_cast<long>(box.sizes().x() / spacing) + 1, gy = static_cast<long>(box.sizes().y() / spacing) + 1;
+    std::vector<std::array<double, 4>> win(static_cast<std::size_t>(gx * gy));  // sum w, w in sheet, w wall, w asked
+#pragma omp parallel for schedule(dynamic, 1)
+    for (long c = 0; c < gx * gy; ++c) {
+      const Vec2 ctr = box.min() + spacing * Vec2(static_cast<double>(c % gx), static_cast<double>(c / gx));
+      const long ci = static_cast<long>(ctr.x() / h - box.min().x() / h), cj = static_cast<long>(ctr.y() / h - box.min().y() / h);
+      std::array<double, 4> a{0, 0, 0, 0};
+      for (long j = cj - reach; j <= cj + reach; ++j)
+        for (long i = ci - reach; i <= ci + reach; ++i) {
+          const Vec2 p = box.min() + Vec2((static_cast<double>(i) + 0.5) * h, (static_cast<double>(j) + 0.5) * h);
+          const double w = std::exp(-(p - ctr).squaredNorm() / (2 * ws * ws));
+          a[0] += w;
+          if (i < 0 || j < 0 || i >= cols || j >= rows) continue;
+          const std::size_t q = static_cast<std::size_t>(j * cols + i);
+          if (!sample_in[q]) continue;
+          a[1] += w;
+          a[2] += w * sample_wall[q];
+          a[3] += w * sample_ask[q];
+        }
+      win[static_cast<std::size_t>(c)] = a;
+    }
+    double sum_wdev = 0;
+    for (std::size_t c = 0; c < win.size(); ++c) {
+      const auto& a = win[c];
+      if (!(a[0] > 0) || a[1] < cover * a[0] || !(a[3] > 0)) continue;
+      const double got = a[2] / a[1], want = a[3] / a[1];
+      const double dev = std::abs(got - want) / want;
+      if (dev > 0.1) {
+        spdlog::debug("wall-fraction window at ({:.1f}, {:.1f}): walls {:.4f}, sigma_0 asks {:.4f} ({:+.1f} %)",
+                      box.min().x() + spacing * static_cast<double>(c % static_cast<std::size_t>(gx)),
+                      box.min().y() + spacing * static_cast<double>(c / static_cast<std::size_t>(gx)), got, want,
+                      100 * (got - want) / want);
+      }
+      ++rep.fraction_windows;
+      rep.fraction_windows_within_10pct += dev <= 0.1;
+      rep.fraction_window_max_rel_dev = std::max(rep.fraction_window_max_rel_dev, dev);
+      sum_wdev += dev;
+    }
+    rep.fraction_window_mean_rel_dev = rep.fraction_windows > 0 ? sum_wdev / rep.fraction_windows : 0;
   }
   rep.t_checks = sw.seconds() - t_before_mesh - rep.t_mesh - rep.t_lift;
   res.layout = std::move(layout);

@@ -141,19 +141,27 @@ TEST_CASE("trace: Lilium (flattened at 300 mm) gives fed channels, a quality she
   const auto& t = r.report;
   std::printf("[trace lilium] %d walls, %d channels (%d fed), %d loops broken, singular points %d, forks %d, "
               "min angle tube %.2f wall %.2f deg, wall fraction %.4f (asked %.4f), cells within 10 %%: %d of %d "
-              "(max dev %.3f), stripes %.2f s, total %.2f s\n",
+              "(max dev %.3f), Gaussian windows within 10 %%: %d of %d (max dev %.3f), stripes %.2f s, total %.2f s\n",
               t.walls, t.sheet_channels, t.sheet_channels_fed, t.loops_broken, t.field_singularities, t.stripe_forks,
               t.min_angle_tube_deg, t.min_angle_wall_deg, t.wall_area_fraction, t.wall_fraction_asked,
-              t.fraction_cells_within_10pct, t.fraction_cells, t.fraction_max_rel_dev, t.t_stripes,
-              t.t_fields + t.t_stripes + t.t_contours + t.t_cleanup + t.t_regions + t.t_mesh + t.t_lift + t.t_checks);
+              t.fraction_cells_within_10pct, t.fraction_cells, t.fraction_max_rel_dev, t.fraction_windows_within_10pct,
+              t.fraction_windows, t.fraction_window_max_rel_dev, t.t_stripes,
+              t.t_fields + t.t_stripes + t.t_equalize + t.t_contours + t.t_cleanup + t.t_regions + t.t_mesh + t.t_lift + t.t_checks);
   CHECK(t.sheet_channels >= 10);
   CHECK(t.sheet_channels == t.sheet_channels_fed);
   CHECK(t.min_angle_tube_deg >= 20.0 - 1e-6);
   CHECK(t.min_angle_wall_deg >= 20.0 - 1e-6);
   CHECK(std::abs(t.wall_area_fraction - t.wall_fraction_asked) <= 0.03 * t.wall_fraction_asked);
   CHECK(t.fraction_cells >= 20);
+  // Every region within 10 % of what sigma_0 asks for (issue #4), measured in Gaussian windows of 1.5
+  // spacings on a grid of one spacing. Hard square cells of 3 spacings are also reported; they carry an
+  // alignment error of their own (a cell holding a non-integer number of periods of parallel walls counts
+  // one wall more or less by where the walls fall: up to -25 % at 2.86 periods), so most, not all, of them.
   CHECK(t.fraction_cells_within_10pct >= 0.9 * t.fraction_cells);
   CHECK(t.fraction_max_rel_dev <= 0.15);
+  CHECK(t.fraction_windows >= 100);
+  CHECK(t.fraction_windows_within_10pct == t.fraction_windows);
+  CHECK(t.fraction_window_max_rel_dev <= 0.05);
   // The lifted sheet covers the target: equal bounding boxes to within a few mm.
   Eigen::AlignedBox3d bt, bl;
   for (Index v = 0; v < f.V.rows(); ++v) bt.extend(Vec3(f.V.row(v)));

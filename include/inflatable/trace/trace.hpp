@@ -45,6 +45,7 @@ struct TraceReport {
   double stripe_eigenvalue = 0, stripe_residual = 0;
   int field_singularities = 0;       // clusters of faces around which the direction field turns
   int stripe_forks = 0;              // clusters of faces holding a zero of the stripe field
+  int equalize_passes = 0;           // times the walls were traced (1 + sheet rounds of the equalization)
   int contour_subdivisions = 0;
   Index contour_faces_refined = 0, contour_samples = 0;
   int contours = 0, contours_closed = 0, contours_dropped = 0, ends_trimmed = 0, corners_blunted = 0;
@@ -61,8 +62,10 @@ struct TraceReport {
   double wall_area_fraction = 0, wall_fraction_asked = 0;
   int fraction_cells = 0, fraction_cells_within_10pct = 0;
   double fraction_max_rel_dev = 0, fraction_mean_rel_dev = 0;
+  int fraction_windows = 0, fraction_windows_within_10pct = 0;  // Gaussian windows (check.window_spacings)
+  double fraction_window_max_rel_dev = 0, fraction_window_mean_rel_dev = 0;
   // Timings (s).
-  double t_fields = 0, t_stripes = 0, t_contours = 0, t_cleanup = 0, t_regions = 0, t_mesh = 0, t_lift = 0,
+  double t_fields = 0, t_stripes = 0, t_equalize = 0, t_contours = 0, t_cleanup = 0, t_regions = 0, t_mesh = 0, t_lift = 0,
          t_checks = 0;
 };
 
