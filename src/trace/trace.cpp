@@ -3,6 +3,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 #include <unordered_map>
@@ -33,7 +34,7 @@ const Json& default_config() {
     "stripes": {"spacing_mm": 0, "samples_per_period": 8, "max_iterations": 60, "tolerance": 1e-10, "seed": 1234567,
                 "ordering": "amd"},
     "contours": {"resolution_mm": 0.4},
-    "equalize": {"iterations": 0, "sheet_rounds": 2, "radius_fraction": 1.0, "max_factor": 1.6, "tolerance": 0.03},
+    "equalize": {"iterations": 0, "sheet_rounds": 3, "radius_fraction": 0.75, "max_factor": 1.6, "tolerance": 0.03},
     "cleanup": {"min_contour_length_mm": 10, "glancing_angle_deg": 45, "min_corner_angle_deg": 30, "trim_distance_fraction": 0.2,
                 "edge_length_mm": 4, "tolerance_mm": 0.1, "merge_distance_fraction": 0.05,
                 "boundary_snap_fraction": 0},
@@ -247,10 +248,10 @@ class WidthEqualizer {
       const Vec2 p = sm_.V.row(v).transpose();
       const double sa = sample(ask_s_, p), sg = sample(got_s, p);
       // A window cut by the sheet boundary holds a partial period whose share depends on where the
-      // stripes meet the boundary, not on the walls: no correction at coverage <= 0.85 (about one sigma
-      // from a straight boundary), full from 0.97 (two sigma).
+      // stripes meet the boundary (and on slivers fused along it), not on the walls: no correction at
+      // coverage <= 0.9 (1.3 sigma from a straight boundary), full from 0.99 (2.3 sigma).
       const double cov = sample(area_s_, p) / full;
-      const double t = std::clamp((cov - 0.85) / 0.12, 0.0, 1.0);
+      const double t = std::clamp((cov - 0.9) / 0.09, 0.0, 1.0);
       // Deviations within the tolerance are left alone (a regular field keeps exactly c(sigma_0)); larger
       // ones are corrected down to the tolerance.
       double ratio = sg > 0 ? sa / sg : max_;
@@ -1075,71 +1076,91 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       }
       rep.sheet_channels_fed += fed_c;
     }
-    // Wall fraction per cell against what sigma_0 asks for there.
+    // Wall fraction against what sigma_0 asks for, computed exactly from the triangles (no sampling, so no
+    // aliasing with straight walls): per square cell of cell_spacings x spacing, by clipping the sheet
+    // triangles (area, wall area) and the stripe-mesh triangles (integral of the asked fraction c / 2 pi,
+    // linear on each, so area x value at the clipped centroid) against the cells; and in Gaussian windows
+    // (standard deviation window_spacings x spacing, centred on a grid of one spacing) by the centroid
+    // rule on the same triangles (edges of a few mm against a window of 30 mm: error ~(h / s)^2 / 2).
     const double cell = cfg["check"]["cell_spacings"].get<double>() * spacing;
     const double cover = cfg["check"]["min_cell_coverage"].get<double>();
     Eigen::AlignedBox2d box;
     for (Index v = 0; v < S.num_vertices(); ++v) box.extend(Vec2(S.V.row(v)));
     const long nx = static_cast<long>(box.sizes().x() / cell) + 1, ny = static_cast<long>(box.sizes().y() / cell) + 1;
-    // Regular sample points (spacing / 16 apart): each is looked up in the sheet (wall or channel) and in
-    // the stripe mesh (the width sigma_0 asks for), so no triangle straddling a cell border biases a cell.
     const std::size_t ncell = static_cast<std::size_t>(nx * ny);
-    auto cell_of = [&](const Vec2& p) {
-      const long ix = std::clamp(static_cast<long>((p.x() - box.min().x()) / cell), 0L, nx - 1);
-      const long iy = std::clamp(static_cast<long>((p.y() - box.min().y()) / cell), 0L, ny - 1);
-      return static_cast<std::size_t>(iy * nx + ix);
-    };
-    const double h = spacing / 16.0;
-    const long rows = static_cast<long>(box.sizes().y() / h) + 1, cols = static_cast<long>(box.sizes().x() / h) + 1;
-    geometry::TriangleLocator sheet_loc(S.V, S.F);
-    // Per cell: sample points, in walls, sum of asked fractions; per row, summed in row order afterwards so
-    // the figures do not depend on the thread count.
-    // A sample row lies in one row of cells: store 3 numbers per cell of that row.
-    std::vector<std::vector<double>> part(static_cast<std::size_t>(rows));
-    const std::size_t nsamp = static_cast<std::size_t>(rows * cols);
-    std::vector<char> sample_in(nsamp, 0), sample_wall(nsamp, 0);
-    std::vector<float> sample_ask(nsamp, 0.0f);
-#pragma omp parallel for schedule(dynamic, 4)
-    for (long j = 0; j < rows; ++j) {
-      std::vector<double>& acc = part[static_cast<std::size_t>(j)];
-      acc.assign(static_cast<std::size_t>(3 * nx), 0.0);
-      for (long i = 0; i < cols; ++i) {
-        const Vec2 p = box.min() + Vec2((static_cast<double>(i) + 0.5) * h, (static_cast<double>(j) + 0.5) * h);
-        const geometry::Location ls = sheet_loc.locate(p);
-        if (ls.face < 0 || ls.distance > 0) continue;
-        const geometry::Location lt = stripe_loc.locate(p);
-        const double c = lt.bary[0] * cw_asked[sm.F(lt.face, 0)] + lt.bary[1] * cw_asked[sm.F(lt.face, 1)] +
-                         lt.bary[2] * cw_asked[sm.F(lt.face, 2)];
-        const std::size_t k = cell_of(p) % static_cast<std::size_t>(nx);
-        const std::size_t q = static_cast<std::size_t>(j * cols + i);
-        sample_in[q] = 1;
-        sample_wall[q] = S.is_wall_face(ls.face) ? 1 : 0;
-        sample_ask[q] = static_cast<float>(c / (2 * kPi));
-        acc[3 * k] += 1;
-        acc[3 * k + 1] += S.is_wall_face(ls.face) ? 1 : 0;
-        acc[3 * k + 2] += c / (2 * kPi);
-      }
-    }
     std::vector<double> a_all(ncell, 0), a_wall(ncell, 0), a_ask(ncell, 0);
-    double ask_total = 0, sm_total = 0;
-    for (long j = 0; j < rows; ++j) {
-      const auto& acc = part[static_cast<std::size_t>(j)];
-      const std::size_t row = cell_of(box.min() + Vec2(0.0, (static_cast<double>(j) + 0.5) * h)) / static_cast<std::size_t>(nx);
-      for (std::size_t i = 0; i < static_cast<std::size_t>(nx); ++i) {
-        const std::size_t k = row * static_cast<std::size_t>(nx) + i;
-        a_all[k] += acc[3 * i];
-        a_wall[k] += acc[3 * i + 1];
-        a_ask[k] += acc[3 * i + 2];
-        sm_total += acc[3 * i];
-        ask_total += acc[3 * i + 2];
-      }
+    // Clip triangle (a, b, c) against every cell its box touches; add area (and area x linear value).
+    auto clip_add = [&](const Vec2 (&t)[3], const double (&val)[3], std::vector<double>& area_out, std::vector<double>* int_out) {
+      Eigen::AlignedBox2d tb;
+      for (const Vec2& p : t) tb.extend(p);
+      const long i0 = std::clamp(static_cast<long>(std::floor((tb.min().x() - box.min().x()) / cell)), 0L, nx - 1);
+      const long i1 = std::clamp(static_cast<long>(std::floor((tb.max().x() - box.min().x()) / cell)), 0L, nx - 1);
+      const long j0 = std::clamp(static_cast<long>(std::floor((tb.min().y() - box.min().y()) / cell)), 0L, ny - 1);
+      const long j1 = std::clamp(static_cast<long>(std::floor((tb.max().y() - box.min().y()) / cell)), 0L, ny - 1);
+      // Barycentric value of the linear field at a point of the triangle.
+      const double det = (t[1] - t[0]).x() * (t[2] - t[0]).y() - (t[1] - t[0]).y() * (t[2] - t[0]).x();
+      auto value_at = [&](const Vec2& p) {
+        if (det == 0) return (val[0] + val[1] + val[2]) / 3;
+        const double l1 = ((p - t[0]).x() * (t[2] - t[0]).y() - (p - t[0]).y() * (t[2] - t[0]).x()) / det;
+        const double l2 = ((t[1] - t[0]).x() * (p - t[0]).y() - (t[1] - t[0]).y() * (p - t[0]).x()) / det;
+        return (1 - l1 - l2) * val[0] + l1 * val[1] + l2 * val[2];
+      };
+      for (long j = j0; j <= j1; ++j)
+        for (long i = i0; i <= i1; ++i) {
+          const double x0 = box.min().x() + static_cast<double>(i) * cell, y0 = box.min().y() + static_cast<double>(j) * cell;
+          // Cells at the grid's edge extend to infinity outwards, so nothing is lost.
+          const double lo[2] = {i == 0 ? -1e300 : x0, j == 0 ? -1e300 : y0};
+          const double hi[2] = {i == nx - 1 ? 1e300 : x0 + cell, j == ny - 1 ? 1e300 : y0 + cell};
+          std::vector<Vec2> poly(t, t + 3), next;
+          for (int axis = 0; axis < 2 && !poly.empty(); ++axis)
+            for (int side = 0; side < 2 && !poly.empty(); ++side) {
+              const double bound = side == 0 ? lo[axis] : hi[axis];
+              auto inside = [&](const Vec2& p) { return side == 0 ? p[axis] >= bound : p[axis] <= bound; };
+              next.clear();
+              for (std::size_t k = 0; k < poly.size(); ++k) {
+                const Vec2& P = poly[k];
+                const Vec2& Q = poly[(k + 1) % poly.size()];
+                const bool ip = inside(P), iq = inside(Q);
+                if (ip) next.push_back(P);
+                if (ip != iq) next.push_back(P + (Q - P) * ((bound - P[axis]) / (Q[axis] - P[axis])));
+              }
+              poly.swap(next);
+            }
+          if (poly.size() < 3) continue;
+          double A = 0;
+          Vec2 C = Vec2::Zero();
+          for (std::size_t k = 1; k + 1 < poly.size(); ++k) {
+            const double ak = std::abs(tri_area(poly[0], poly[k], poly[k + 1]));
+            A += ak;
+            C += ak * (poly[0] + poly[k] + poly[k + 1]) / 3.0;
+          }
+          if (!(A > 0)) continue;
+          const std::size_t c = static_cast<std::size_t>(j * nx + i);
+          area_out[c] += A;
+          if (int_out) (*int_out)[c] += A * value_at(C / A);
+        }
+    };
+    const double zero3[3] = {0, 0, 0};
+    for (Index f = 0; f < S.num_faces(); ++f) {
+      const Vec2 t[3] = {S.V.row(S.F(f, 0)), S.V.row(S.F(f, 1)), S.V.row(S.F(f, 2))};
+      clip_add(t, zero3, a_all, nullptr);
+      if (S.is_wall_face(f)) clip_add(t, zero3, a_wall, nullptr);
     }
-    const double per_point = h * h;
-    rep.wall_fraction_asked = sm_total > 0 ? ask_total / sm_total : 0;
+    std::vector<double> st_area(ncell, 0);
+    double ask_total = 0, st_total = 0;
+    for (Index f = 0; f < sm.F.rows(); ++f) {
+      const Vec2 t[3] = {sm.V.row(sm.F(f, 0)), sm.V.row(sm.F(f, 1)), sm.V.row(sm.F(f, 2))};
+      const double val[3] = {cw_asked[sm.F(f, 0)] / (2 * kPi), cw_asked[sm.F(f, 1)] / (2 * kPi), cw_asked[sm.F(f, 2)] / (2 * kPi)};
+      clip_add(t, val, st_area, &a_ask);
+      const double A = std::abs(tri_area(t[0], t[1], t[2]));
+      st_total += A;
+      ask_total += A * (val[0] + val[1] + val[2]) / 3;
+    }
+    rep.wall_fraction_asked = st_total > 0 ? ask_total / st_total : 0;
     double sum_dev = 0;
-    for (std::size_t c = 0; c < a_all.size(); ++c) {
-      if (a_all[c] <= 0 || a_all[c] * per_point < cover * cell * cell || !(a_ask[c] > 0)) continue;
-      const double got = a_wall[c] / a_all[c], want = a_ask[c] / a_all[c];
+    for (std::size_t c = 0; c < ncell; ++c) {
+      if (a_all[c] < cover * cell * cell || !(st_area[c] > 0) || !(a_ask[c] > 0)) continue;
+      const double got = a_wall[c] / a_all[c], want = a_ask[c] / st_area[c];
       const double dev = std::abs(got - want) / want;
       spdlog::trace("wall-fraction cell {}: sheet {:.4f}, asked {:.4f}", c, got, want);
       if (dev > 0.1) {
@@ -1155,40 +1176,59 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     }
     rep.fraction_mean_rel_dev = rep.fraction_cells > 0 ? sum_dev / rep.fraction_cells : 0;
 
-    // The same fraction in Gaussian windows (standard deviation window_spacings x spacing) centred on a
-    // grid of one spacing, counted where the sheet covers at least min_cell_coverage of the window's
-    // weight. A hard cell holding a non-integer number of periods of parallel walls measures the
+    // Gaussian windows. A hard cell holding a non-integer number of periods of parallel walls measures the
     // alignment as much as the walls (2.86 periods in a 60 mm cell: between -25 % and +6 % of the true
     // fraction, by where the walls fall); the Gaussian's response at the stripe period,
     // exp(-2 pi^2 s^2 / spacing^2), is ~1e-19 for s = 1.5 spacings, so the window measures the walls.
     const double ws = cfg["check"]["window_spacings"].get<double>() * spacing;
-    const long reach = static_cast<long>(std::ceil(3.0 * ws / h));
     const long gx = static_cast<long>(box.sizes().x() / spacing) + 1, gy = static_cast<long>(box.sizes().y() / spacing) + 1;
-    std::vector<std::array<double, 4>> win(static_cast<std::size_t>(gx * gy));  // sum w, w in sheet, w wall, w asked
+    std::vector<Vec2> sc, wc, tc;      // centroids: sheet faces, wall faces, stripe faces
+    std::vector<double> sa, wa, ta, tv;  // their areas; stripe faces' asked fraction
+    for (Index f = 0; f < S.num_faces(); ++f) {
+      const Vec2 t[3] = {S.V.row(S.F(f, 0)), S.V.row(S.F(f, 1)), S.V.row(S.F(f, 2))};
+      const double A = std::abs(tri_area(t[0], t[1], t[2]));
+      sc.push_back((t[0] + t[1] + t[2]) / 3.0);
+      sa.push_back(A);
+      if (S.is_wall_face(f)) {
+        wc.push_back(sc.back());
+        wa.push_back(A);
+      }
+    }
+    for (Index f = 0; f < sm.F.rows(); ++f) {
+      const Vec2 t[3] = {sm.V.row(sm.F(f, 0)), sm.V.row(sm.F(f, 1)), sm.V.row(sm.F(f, 2))};
+      tc.push_back((t[0] + t[1] + t[2]) / 3.0);
+      ta.push_back(std::abs(tri_area(t[0], t[1], t[2])));
+      tv.push_back((cw_asked[sm.F(f, 0)] + cw_asked[sm.F(f, 1)] + cw_asked[sm.F(f, 2)]) / (6 * kPi));
+    }
+    std::vector<std::array<double, 4>> win(static_cast<std::size_t>(gx * gy));  // w sheet, w wall, w stripe, w asked
 #pragma omp parallel for schedule(dynamic, 1)
     for (long c = 0; c < gx * gy; ++c) {
       const Vec2 ctr = box.min() + spacing * Vec2(static_cast<double>(c % gx), static_cast<double>(c / gx));
-      const long ci = static_cast<long>(ctr.x() / h - box.min().x() / h), cj = static_cast<long>(ctr.y() / h - box.min().y() / h);
+      const double r2 = 9 * ws * ws, k2 = 1 / (2 * ws * ws);
       std::array<double, 4> a{0, 0, 0, 0};
-      for (long j = cj - reach; j <= cj + reach; ++j)
-        for (long i = ci - reach; i <= ci + reach; ++i) {
-          const Vec2 p = box.min() + Vec2((static_cast<double>(i) + 0.5) * h, (static_cast<double>(j) + 0.5) * h);
-          const double w = std::exp(-(p - ctr).squaredNorm() / (2 * ws * ws));
-          a[0] += w;
-          if (i < 0 || j < 0 || i >= cols || j >= rows) continue;
-          const std::size_t q = static_cast<std::size_t>(j * cols + i);
-          if (!sample_in[q]) continue;
-          a[1] += w;
-          a[2] += w * sample_wall[q];
-          a[3] += w * sample_ask[q];
-        }
+      for (std::size_t k = 0; k < sc.size(); ++k) {
+        const double d2 = (sc[k] - ctr).squaredNorm();
+        if (d2 < r2) a[0] += std::exp(-d2 * k2) * sa[k];
+      }
+      for (std::size_t k = 0; k < wc.size(); ++k) {
+        const double d2 = (wc[k] - ctr).squaredNorm();
+        if (d2 < r2) a[1] += std::exp(-d2 * k2) * wa[k];
+      }
+      for (std::size_t k = 0; k < tc.size(); ++k) {
+        const double d2 = (tc[k] - ctr).squaredNorm();
+        if (d2 >= r2) continue;
+        const double w = std::exp(-d2 * k2) * ta[k];
+        a[2] += w;
+        a[3] += w * tv[k];
+      }
       win[static_cast<std::size_t>(c)] = a;
     }
+    const double full = 2 * kPi * ws * ws * (1 - std::exp(-4.5));  // the window's weight inside 3 s
     double sum_wdev = 0;
     for (std::size_t c = 0; c < win.size(); ++c) {
       const auto& a = win[c];
-      if (!(a[0] > 0) || a[1] < cover * a[0] || !(a[3] > 0)) continue;
-      const double got = a[2] / a[1], want = a[3] / a[1];
+      if (a[0] < cover * full || !(a[2] > 0) || !(a[3] > 0)) continue;
+      const double got = a[1] / a[0], want = a[3] / a[2];
       const double dev = std::abs(got - want) / want;
       if (dev > 0.1) {
         spdlog::debug("wall-fraction window at ({:.1f}, {:.1f}): walls {:.4f}, sigma_0 asks {:.4f} ({:+.1f} %)",

@@ -53,6 +53,7 @@ TEST_CASE("trace: constant direction and stretch give straight parallel walls", 
   CHECK(t.loops_broken == 0);
   // Walls spanning the height: x positions of the contour lines along y = H/2.
   std::vector<double> xs;
+  double bow = 0;
   for (const auto& w : r.layout.walls) {
     if (w.closed) continue;
     double lo = 1e9, hi = -1e9, xmin = 1e9, xmax = -1e9;
@@ -63,7 +64,10 @@ TEST_CASE("trace: constant direction and stretch give straight parallel walls", 
       xmax = std::max(xmax, p.x());
     }
     if (lo > 1e-6 || hi < H - 1e-6) continue;  // not spanning
-    CHECK(xmax - xmin < 0.05);                  // straight and parallel to y
+    // Straight and parallel to y, to the clean-up's tolerance (the output curves are claimed to within
+    // 0.1 mm of the traced zero set; the width equalization may leave corrections below its 3 % deadband).
+    bow = std::max(bow, xmax - xmin);
+    CHECK(xmax - xmin < 0.1);
     xs.push_back(0.5 * (xmin + xmax));
   }
   std::sort(xs.begin(), xs.end());
@@ -83,8 +87,8 @@ TEST_CASE("trace: constant direction and stretch give straight parallel walls", 
   for (std::size_t i = 0; i + 1 < centres.size(); ++i) max_sp = std::max(max_sp, std::abs(centres[i + 1] - centres[i] - spacing) / spacing);
   for (double w : widths) max_w = std::max(max_w, std::abs(w - want_width) / want_width);
   std::printf("[trace rectangle] %zu walls, spacing max rel dev %.4f, width %.3f mm (want %.3f), max rel dev %.4f, "
-              "sheet %lld faces, min tube angle %.1f deg, wall fraction %.4f (asked %.4f)\n",
-              centres.size(), max_sp, widths.empty() ? 0.0 : widths[0], want_width, max_w,
+              "largest bow %.3f mm, sheet %lld faces, min tube angle %.1f deg, wall fraction %.4f (asked %.4f)\n",
+              centres.size(), max_sp, widths.empty() ? 0.0 : widths[0], want_width, max_w, bow,
               static_cast<long long>(t.sheet_faces), t.min_angle_tube_deg, t.wall_area_fraction, t.wall_fraction_asked);
   CHECK(max_sp <= 0.02);
   CHECK(max_w <= 0.05);
