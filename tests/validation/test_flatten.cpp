@@ -32,6 +32,27 @@ TEST_CASE("a planar disk flattens inside the range with sigma_1 = 1 and no singu
   for (const auto& rr : r.rounds) CHECK(solve::to_string(rr.newton.status) == "converged");
 }
 
+TEST_CASE("a subdivided planar disk starts its fine level at the optimum (Loop prolongation of the map)",
+          "[validation][flatten]") {
+  // The coarse map of a planar disk is affine; the fine level's target is the Loop-subdivided disk, and the
+  // same Loop masks applied to the map keep it affine, so the fine round starts converged. (Edge
+  // midpoints would not: Loop puts new vertices at 3/8 (a + b) + 1/8 (c + d).)
+  const mesh::TriMesh disk = testing::ring_disk(100.0, 8);
+  Json user;
+  user["target"]["subdivide"] = 1;
+  const Json cfg = resolve_config(flatten::default_config(), user, flatten::config_rules(), "test");
+  const flatten::FlattenResult r = flatten::run_flatten(disk.V, disk.F, "disk", cfg);
+  REQUIRE(r.rounds.size() == 6);
+  const auto& fine = r.rounds.back();
+  std::printf("[flatten disk subdivided] fine level: %d Newton iterations, energy %.3e, strict in range %.4f\n",
+              fine.newton.iterations, fine.newton.energy, r.feasibility.strict_in_range_fraction);
+  CHECK(fine.level == 1);
+  CHECK(fine.newton.iterations <= 2);
+  CHECK(solve::to_string(fine.newton.status) == "converged");
+  CHECK(r.feasibility.strict_in_range_fraction >= 0.99);
+  CHECK(r.feasibility.mean_abs_sigma1_dev < 1e-3);
+}
+
 TEST_CASE("Lilium at 300 mm fits the admissible range", "[validation][flatten][lilium]") {
   const mesh::TriMesh lilium = mesh::read_mesh(testing::shared_data("lilium.obj"));
   Json user;
