@@ -97,6 +97,8 @@ int run(const TraceArgs& a) {
                        : phase == "regions"  ? "regions; opening sealed channels"
                        : phase == "mesh"     ? "meshing the sheet"
                        : phase == "lift"     ? "lifting the sheet onto the target"
+                       : phase == "equalize" ? "wall-width equalization (widths corrected from the sheet's wall area, then traced again)"
+                       : phase == "checks"   ? "sheet checks"
                                              : phase);
   };
   trace::TraceResult r = trace::run_trace(in, cfg, progress);
