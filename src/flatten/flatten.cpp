@@ -360,7 +360,8 @@ FlattenResult run_flatten(const MatX3& V_in, const MatX3i& F_in, const std::stri
   for (int k = 1; k <= levels; ++k) {
     // Prolongation by the same Loop masks that made the finer target (Loop subdivision is linear in the
     // vertex data and depends only on the connectivity): the fine map starts as the subdivided coarse map,
-    // so its Jacobians match the smoothed fine target (edge midpoints started at 5x the energy).
+    // so its Jacobians match the smoothed fine target (on Lilium, edge midpoints started the fine round at
+    // 3.0e-4, this at 1.4e-4).
     mesh::TriMesh uv_mesh;
     uv_mesh.F = meshes[k - 1].F;
     uv_mesh.V = MatX3::Zero(meshes[k - 1].V.rows(), 3);

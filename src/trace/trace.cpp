@@ -3,7 +3,6 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
-#include <cstdint>
 #include <limits>
 #include <numeric>
 #include <unordered_map>
@@ -34,7 +33,7 @@ const Json& default_config() {
     "stripes": {"spacing_mm": 0, "samples_per_period": 8, "max_iterations": 60, "tolerance": 1e-10, "seed": 1234567,
                 "ordering": "amd"},
     "contours": {"resolution_mm": 0.4},
-    "equalize": {"iterations": 0, "sheet_rounds": 3, "radius_fraction": 0.75, "max_factor": 1.6, "tolerance": 0.03},
+    "equalize": {"sheet_rounds": 3, "radius_fraction": 0.75, "max_factor": 1.6, "tolerance": 0.03},
     "cleanup": {"min_contour_length_mm": 10, "glancing_angle_deg": 45, "min_corner_angle_deg": 30, "trim_distance_fraction": 0.2,
                 "edge_length_mm": 4, "tolerance_mm": 0.1, "merge_distance_fraction": 0.05,
                 "boundary_snap_fraction": 0},
@@ -56,7 +55,6 @@ const std::vector<ConfigRule>& config_rules() {
       {"/stripes/seed", T::Integer, 0, 4294967295.0, false, {}, "seed of the random start vector (the result is deterministic for a seed)"},
       {"/stripes/ordering", T::String, 0, 0, false, {"amd", "metis", "nesdis", "auto"}, "fill-reducing ordering of the stripe system's factorization"},
       {"/contours/resolution_mm", T::Number, 0, 1e3, true, {}, "sample spacing of the wall distance near the walls (mm)"},
-      {"/equalize/iterations", T::Integer, 0, 100, false, {}, "wall-width equalization rounds on the stripe field itself (16 samples per triangle) before the first tracing; off by default (the sheet rounds measure exact areas)"},
       {"/equalize/sheet_rounds", T::Integer, 0, 100, false, {}, "re-trace this many times, each with the widths corrected from the wall faces of the sheet just built (clean-up included); 0 = the width c(sigma_0) everywhere"},
       {"/equalize/radius_fraction", T::Number, 0, 100, true, {}, "standard deviation of the equalization window, x spacing"},
       {"/equalize/tolerance", T::Number, 0, 1, false, {}, "relative deviation of the windowed wall fraction left alone (larger ones are corrected down to it)"},
@@ -118,12 +116,11 @@ int count_clusters(const MatX3i& F, const std::vector<char>& flag) {
 // contours dropped, tips blunted) removes a little more there.
 // The equalizer keeps a width factor per stripe-mesh vertex. A round compares, in a Gaussian window
 // around each vertex (standard deviation sigma; masses splatted bilinearly on a grid of sigma / 8 and
-// convolved separably), the wall area achieved with the current widths to the area c(sigma_0) / 2 pi
+// convolved separably), the wall area of a traced sheet (clean-up included) to the area c(sigma_0) / 2 pi
 // asks for, and multiplies the factor by their ratio beyond the tolerance (clamped to [1/max, max]),
-// fading the correction out where the window is cut by the sheet boundary. Field rounds measure the
-// stripe field's own wall indicator (16 samples per face); a sheet round measures the wall faces of a
-// traced sheet, clean-up included. A window of one period suppresses the stripes' own period in the
-// average (response exp(-2 pi^2 sigma^2 / spacing^2) ~ 3e-9), so a regular field keeps c(sigma_0).
+// fading the correction out where the window is cut by the sheet boundary. The window's response at the
+// stripe period, exp(-2 pi^2 sigma^2 / spacing^2), is ~1e-5 for sigma = 0.75 spacing, so a regular field
+// keeps c(sigma_0) (the tolerance absorbs the rest).
 class WidthEqualizer {
  public:
   WidthEqualizer(const StripeMesh& sm, const VecX& asked, double sigma_mm, double max_factor, double tolerance)
@@ -136,47 +133,20 @@ class WidthEqualizer {
     gx_ = static_cast<long>((box_.sizes().x() + 2 * margin_) / h_) + 2;
     gy_ = static_cast<long>((box_.sizes().y() + 2 * margin_) / h_) + 2;
     const Index nf = sm.F.rows();
-    area_.resize(static_cast<std::size_t>(nf));
-    centroid_.resize(static_cast<std::size_t>(nf));
+    std::vector<double> area(static_cast<std::size_t>(nf));
+    std::vector<Vec2> centroid(static_cast<std::size_t>(nf));
     std::vector<double> ask(static_cast<std::size_t>(nf));
     for (Index f = 0; f < nf; ++f) {
       const Vec2 a = sm.V.row(sm.F(f, 0)).transpose(), b = sm.V.row(sm.F(f, 1)).transpose(), c = sm.V.row(sm.F(f, 2)).transpose();
-      area_[static_cast<std::size_t>(f)] = std::abs(tri_area(a, b, c));
-      centroid_[static_cast<std::size_t>(f)] = (a + b + c) / 3.0;
-      ask[static_cast<std::size_t>(f)] = area_[static_cast<std::size_t>(f)] * (asked[sm.F(f, 0)] + asked[sm.F(f, 1)] + asked[sm.F(f, 2)]) / (6.0 * kPi);
+      area[static_cast<std::size_t>(f)] = std::abs(tri_area(a, b, c));
+      centroid[static_cast<std::size_t>(f)] = (a + b + c) / 3.0;
+      ask[static_cast<std::size_t>(f)] = area[static_cast<std::size_t>(f)] * (asked[sm.F(f, 0)] + asked[sm.F(f, 1)] + asked[sm.F(f, 2)]) / (6.0 * kPi);
     }
-    area_s_ = smooth(splat(centroid_, area_));
-    ask_s_ = smooth(splat(centroid_, ask));
+    area_s_ = smooth(splat(centroid, area));
+    ask_s_ = smooth(splat(centroid, ask));
   }
 
   const VecX& widths() const { return cw_; }
-
-  void field_round(const StripeField& sf) {
-    // 16 sub-triangle centroids of the 4x4 split (midpoint rule).
-    std::vector<Vec3> bs;
-    constexpr int n = 4;
-    for (int i = 0; i < n; ++i)
-      for (int j = 0; i + j < n; ++j) {
-        const double u = (i + 1.0 / 3.0) / n, w = (j + 1.0 / 3.0) / n;
-        bs.emplace_back(1 - u - w, u, w);
-        if (i + j <= n - 2) {
-          const double u2 = (i + 2.0 / 3.0) / n, w2 = (j + 2.0 / 3.0) / n;
-          bs.emplace_back(1 - u2 - w2, u2, w2);
-        }
-      }
-    const Index nf = sm_.F.rows();
-    std::vector<double> got(static_cast<std::size_t>(nf));
-#pragma omp parallel for schedule(static)
-    for (Index f = 0; f < nf; ++f) {
-      int in = 0;
-      for (const Vec3& b : bs) {
-        const double c = b[0] * cw_[sm_.F(f, 0)] + b[1] * cw_[sm_.F(f, 1)] + b[2] * cw_[sm_.F(f, 2)];
-        in += wall_sdf(stripe_phase(sm_, sf, f, b), c) < 0;
-      }
-      got[static_cast<std::size_t>(f)] = area_[static_cast<std::size_t>(f)] * in / static_cast<double>(bs.size());
-    }
-    update(smooth(splat(centroid_, got)));
-  }
 
   void sheet_round(const sheet::SheetMesh& S) {
     std::vector<Vec2> pts;
@@ -266,8 +236,6 @@ class WidthEqualizer {
   double sigma_, max_, tol_, h_ = 1, margin_ = 0;
   Eigen::AlignedBox2d box_;
   long gx_ = 2, gy_ = 2;
-  std::vector<double> area_;
-  std::vector<Vec2> centroid_;
   std::vector<double> area_s_, ask_s_;
 };
 
@@ -462,14 +430,45 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   phase("equalize");
   VecX cw_asked(sm.V.rows());
   for (Index v = 0; v < sm.V.rows(); ++v) cw_asked[v] = canonical_wall_width(sm.sigma[v]);
-  // Wall widths used by the wall distance: the canonical ones, equalized around stripe forks (field rounds
-  // first; each sheet round re-traces with widths corrected from the sheet just built).
+  // Wall widths used by the wall distance: the canonical ones, equalized around stripe forks (each sheet
+  // round re-traces with widths corrected from the sheet just built).
   WidthEqualizer equalizer(sm, cw_asked, cfg["equalize"]["radius_fraction"].get<double>() * spacing,
                            cfg["equalize"]["max_factor"].get<double>(), cfg["equalize"]["tolerance"].get<double>());
-  for (int r = 0; r < cfg["equalize"]["iterations"].get<int>(); ++r) equalizer.field_round(sf);
   const int sheet_rounds = cfg["equalize"]["sheet_rounds"].get<int>();
   double t_equalize = sw.seconds() - rep.t_fields - rep.t_stripes;
   geometry::TriangleLocator stripe_loc(sm.V, sm.F);
+  // The sheet boundary (outer loop first, counter-clockwise): the same for every pass.
+  Boundary boundary;
+  {
+    const auto loops = mesh::boundary_loops(F);
+    std::vector<std::pair<double, std::vector<Vec2>>> L;
+    for (const auto& loop : loops) {
+      std::vector<Vec2> pts;
+      for (int v : loop) pts.emplace_back(in.uv.row(v));
+      double a = 0;
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        const Vec2& p = pts[i];
+        const Vec2& q = pts[(i + 1) % pts.size()];
+        a += p.x() * q.y() - p.y() * q.x();
+      }
+      L.emplace_back(std::abs(a), pts);
+    }
+    if (L.empty()) throw_input(src + ": the flattening has no boundary (a closed surface cannot be laid flat)");
+    std::stable_sort(L.begin(), L.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
+    for (auto& l : L) boundary.loops.push_back(std::move(l.second));
+    // The outer loop counter-clockwise.
+    double a = 0;
+    const auto& o = boundary.loops[0];
+    for (std::size_t i = 0; i < o.size(); ++i) a += o[i].x() * o[(i + 1) % o.size()].y() - o[i].y() * o[(i + 1) % o.size()].x();
+    if (a < 0) std::reverse(boundary.loops[0].begin(), boundary.loops[0].end());
+    for (const auto& loop : boundary.loops) {
+      Curve c;
+      c.points = loop;
+      c.closed = true;
+      boundary.curves.push_back(std::move(c));
+    }
+  }
+
   sheet::Layout layout;
   const TraceReport base = rep;
   double t_contours = 0, t_cleanup = 0, t_regions = 0, t_mesh = 0;
@@ -519,37 +518,6 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
 
   // --- 4. clean-up ---------------------------------------------------------------------------------------
   phase("cleanup");
-  Boundary boundary;
-  {
-    const auto loops = mesh::boundary_loops(F);
-    std::vector<std::pair<double, std::vector<Vec2>>> L;
-    for (const auto& loop : loops) {
-      std::vector<Vec2> pts;
-      for (int v : loop) pts.emplace_back(in.uv.row(v));
-      double a = 0;
-      for (std::size_t i = 0; i < pts.size(); ++i) {
-        const Vec2& p = pts[i];
-        const Vec2& q = pts[(i + 1) % pts.size()];
-        a += p.x() * q.y() - p.y() * q.x();
-      }
-      L.emplace_back(std::abs(a), pts);
-    }
-    if (L.empty()) throw_input(src + ": the flattening has no boundary (a closed surface cannot be laid flat)");
-    std::stable_sort(L.begin(), L.end(), [](const auto& x, const auto& y) { return x.first > y.first; });
-    for (auto& l : L) boundary.loops.push_back(std::move(l.second));
-    // The outer loop counter-clockwise.
-    double a = 0;
-    const auto& o = boundary.loops[0];
-    for (std::size_t i = 0; i < o.size(); ++i) a += o[i].x() * o[(i + 1) % o.size()].y() - o[i].y() * o[(i + 1) % o.size()].x();
-    if (a < 0) std::reverse(boundary.loops[0].begin(), boundary.loops[0].end());
-    for (const auto& loop : boundary.loops) {
-      Curve c;
-      c.points = loop;
-      c.closed = true;
-      boundary.curves.push_back(std::move(c));
-    }
-  }
-
   const double min_len = cfg["cleanup"]["min_contour_length_mm"].get<double>();
   std::vector<Curve> curves;
   for (const auto& c : raw) {
@@ -1089,6 +1057,12 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     const long nx = static_cast<long>(box.sizes().x() / cell) + 1, ny = static_cast<long>(box.sizes().y() / cell) + 1;
     const std::size_t ncell = static_cast<std::size_t>(nx * ny);
     std::vector<double> a_all(ncell, 0), a_wall(ncell, 0), a_ask(ncell, 0);
+    auto tally = [](double dev, int& n, int& within, double& max_dev, double& sum) {
+      ++n;
+      within += dev <= 0.1;
+      max_dev = std::max(max_dev, dev);
+      sum += dev;
+    };
     // Clip triangle (a, b, c) against every cell its box touches; add area (and area x linear value).
     auto clip_add = [&](const Vec2 (&t)[3], const double (&val)[3], std::vector<double>& area_out, std::vector<double>* int_out) {
       Eigen::AlignedBox2d tb;
@@ -1169,10 +1143,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
                       box.min().y() + (static_cast<double>(c / static_cast<std::size_t>(nx)) + 0.5) * cell, got, want,
                       100 * (got - want) / want);
       }
-      ++rep.fraction_cells;
-      rep.fraction_cells_within_10pct += dev <= 0.1;
-      rep.fraction_max_rel_dev = std::max(rep.fraction_max_rel_dev, dev);
-      sum_dev += dev;
+      tally(dev, rep.fraction_cells, rep.fraction_cells_within_10pct, rep.fraction_max_rel_dev, sum_dev);
     }
     rep.fraction_mean_rel_dev = rep.fraction_cells > 0 ? sum_dev / rep.fraction_cells : 0;
 
@@ -1236,10 +1207,7 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
                       box.min().y() + spacing * static_cast<double>(c / static_cast<std::size_t>(gx)), got, want,
                       100 * (got - want) / want);
       }
-      ++rep.fraction_windows;
-      rep.fraction_windows_within_10pct += dev <= 0.1;
-      rep.fraction_window_max_rel_dev = std::max(rep.fraction_window_max_rel_dev, dev);
-      sum_wdev += dev;
+      tally(dev, rep.fraction_windows, rep.fraction_windows_within_10pct, rep.fraction_window_max_rel_dev, sum_wdev);
     }
     rep.fraction_window_mean_rel_dev = rep.fraction_windows > 0 ? sum_wdev / rep.fraction_windows : 0;
   }

@@ -50,13 +50,20 @@ double x_dot_a_x(const StripeSystem& s, const std::vector<Cplx>& psi) {
   return x.dot(y);
 }
 
+// Angles base +- amp, each representative flipped by pi at random: edges where neighbours disagree cross
+// sheets (they couple psi_j to conj(psi_i)).
+void random_line_field(StripeMesh& m, std::mt19937& rng, double base, double amp) {
+  std::uniform_real_distribution<double> U(-1, 1);
+  for (Index v = 0; v < m.V.rows(); ++v) m.angle[v] = base + amp * U(rng) + (U(rng) > 0 ? M_PI : 0.0);
+}
+
 }  // namespace
 
 TEST_CASE("stripes: the assembled matrix is the stripe energy (with sheet crossings)", "[trace][stripes]") {
   StripeMesh m = jittered_rectangle(100, 60, 12, 8, 0.3, 5);
   std::mt19937 rng(11);
   std::uniform_real_distribution<double> U(-1, 1);
-  for (Index v = 0; v < m.V.rows(); ++v) m.angle[v] = 0.3 + 0.6 * U(rng) + (U(rng) > 0 ? M_PI : 0.0);
+  random_line_field(m, rng, 0.3, 0.6);
   StripeOptions o;
   o.spacing_mm = 17;
   const StripeField f = stripe_geometry(m, o);
@@ -80,7 +87,7 @@ TEST_CASE("stripes: gradient and Hessian of the stripe energy against finite dif
   StripeMesh m = jittered_rectangle(60, 40, 7, 5, 0.2, 13);
   std::mt19937 rng(17);
   std::uniform_real_distribution<double> U(-1, 1);
-  for (Index v = 0; v < m.V.rows(); ++v) m.angle[v] = 0.2 + 0.8 * U(rng) + (U(rng) > 0 ? M_PI : 0.0);
+  random_line_field(m, rng, 0.2, 0.8);
   StripeOptions o;
   o.spacing_mm = 15;
   const StripeField f = stripe_geometry(m, o);
