@@ -243,6 +243,20 @@ int run(const SimulateArgs& a) {
     }
     j["newton"]["history"] = h;
   }
+  {
+    Json lv = Json::array();
+    double t_levels = 0;
+    for (const auto& l : r.levels) {
+      lv.push_back({{"sim_dof", l.sim_dof},
+                    {"max_triangle_area_mm2", l.max_triangle_area_mm2},
+                    {"status", solve::to_string(l.status)},
+                    {"iterations", l.iterations},
+                    {"factorizations", l.factorizations},
+                    {"seconds", l.t_total}});
+      t_levels += l.t_total;
+    }
+    j["multilevel"] = {{"coarse_levels", lv}, {"coarse_seconds", t_levels}};
+  }
   j["energy_terms_nmm"] = {{"membrane", r.terms.membrane},
                            {"pressure", r.terms.pressure},
                            {"attraction", r.terms.attraction},

@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <random>
 
 #include <Eigen/Geometry>
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/log.hpp"
+#include "inflatable/geometry/triangle_locator.hpp"
 #include "inflatable/sheet/mesher.hpp"
 #include "inflatable/simulate/inflation_problem.hpp"
 
@@ -39,6 +41,7 @@ const Json& default_config() {
     "boundary": { "mode": "free", "loops": [] },
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
+    "multilevel": { "max_levels": 3, "min_dof": 30000, "min_edges_per_channel": 3.0, "area_factor": 4.0, "coarse_grad_tol": 1e-6 },
     "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive" }
   })");
   return d;
@@ -67,6 +70,11 @@ const std::vector<ConfigRule>& config_rules() {
       {"/start/perturbation", T::Number, 0, 1, false, {}, "amplitude of the seeded start perturbation, relative to the sheet's bounding-box diagonal"},
       {"/start/seed", T::Integer, 0, 4294967295.0, false, {}, "seed of the start perturbation"},
       {"/attraction/weight", T::Number, 0, 1e12, false, {}, "target attraction weight (nondimensional, ALGORITHMS.md 1.6); needs --attraction-targets"},
+      {"/multilevel/max_levels", T::Integer, 0, 10, false, {}, "coarse levels solved first, coarsest first, each starting the next finer one (0 = off)"},
+      {"/multilevel/min_dof", T::Integer, 0, 1e12, false, {}, "use coarse levels only when the sheet has at least this many simulation DoF"},
+      {"/multilevel/min_edges_per_channel", T::Number, 1, 1000, false, {}, "coarse levels keep at least about this many triangle edges across a typical channel"},
+      {"/multilevel/area_factor", T::Number, 1.5, 100, false, {}, "largest-triangle area ratio between consecutive levels"},
+      {"/multilevel/coarse_grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance of the coarse levels (nondimensional gradient norm)"},
       {"/newton/max_iterations", T::Integer, 1, 1e9, false, {}, "Newton iteration limit"},
       {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the nondimensional gradient norm"},
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
@@ -186,23 +194,17 @@ void apply_frame(const sheet::InflatableSheet& sheet, VecX& x, const RigidFrame&
 }
 }  // namespace
 
-SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const SimulateProgress& progress) {
-  SimulateResult res;
-  Stopwatch tm;
-  if (input.has_mesh) {
-    res.mesh = input.mesh;
-  } else {
-    sheet::MeshingOptions mo;
-    mo.max_area_mm2 = cfg["mesh"]["max_triangle_area_mm2"].get<double>();
-    if (mo.max_area_mm2 == 0)
-      mo.max_area_mm2 = auto_triangle_area(input.layout, cfg["mesh"]["auto_edges_per_channel"].get<int>());
-    mo.min_angle_deg = cfg["mesh"]["min_angle_deg"].get<double>();
-    mo.wall_interior_vertices = cfg["mesh"]["wall_interior_vertices"].get<bool>();
-    mo.spurious_edge_min_rel_length = cfg["mesh"]["spurious_edge_min_rel_length"].get<double>();
-    res.mesh = sheet::mesh_layout(input.layout, mo);
-  }
-  res.t_mesh = tm.seconds();
+namespace {
+// Start of one level of a multilevel solve: both sheets' positions at every vertex of this level's mesh.
+struct WarmStart {
+  MatX3 top, bottom;
+};
 
+// The equilibrium on one mesh: physics, start state, attraction, boundary conditions, Newton.
+SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, const Json& cfg,
+                             const SimulateProgress& progress, const WarmStart* warm, double grad_tol) {
+  SimulateResult res;
+  res.mesh = std::move(mesh);
   Stopwatch ts;
   sheet::SheetPhysics ph;
   ph.youngs_modulus = cfg["physics"]["youngs_modulus_mpa"].get<double>();
@@ -226,11 +228,19 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
 
   // Start state: flat (or the given positions), both sheets separated by a small seeded perturbation.
   VecX x = input.has_initial ? sheet.state_from_positions(input.initial_positions) : sheet.flat_state();
+  if (warm) {
+    if (warm->top.rows() != res.mesh.num_vertices() || warm->bottom.rows() != res.mesh.num_vertices())
+      throw_internal("run_simulate: warm start has the wrong size for this level");
+    for (Index v = 0; v < res.mesh.num_vertices(); ++v) {
+      x.segment<3>(3 * sheet.node(0, v)) = warm->top.row(v).transpose();
+      if (!res.mesh.fused[v]) x.segment<3>(3 * sheet.node(1, v)) = warm->bottom.row(v).transpose();
+    }
+  }
   const MatX2& V = res.mesh.V;
   const double L = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
   const double amp = cfg["start"]["perturbation"].get<double>() * L;
   std::mt19937_64 rng(cfg["start"]["seed"].get<std::uint64_t>());
-  if (!input.has_initial && !input.has_initial_state && cfg["start"]["shape"].get<std::string>() == "dome") {
+  if (!warm && !input.has_initial && !input.has_initial_state && cfg["start"]["shape"].get<std::string>() == "dome") {
     // Paraboloid cap over the sheet's bounding circle: z = h (1 - r^2 / R^2), h = dome_height * L.
     const Vec2 centre = 0.5 * (V.colwise().maxCoeff() + V.colwise().minCoeff()).transpose();
     const double R2 = (V.rowwise() - centre.transpose()).rowwise().squaredNorm().maxCoeff();
@@ -247,7 +257,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     if (input.initial_state.size() != sheet.num_vars())
       throw_internal("run_simulate: initial state has the wrong size for this sheet");
     x = input.initial_state;
-  } else
+  } else if (!warm)
   for (Index v = 0; v < res.mesh.num_vertices(); ++v) {
     // A common random offset breaks the up/down symmetry of the whole sheet; tube vertices also get a
     // separation of the two sheets so that pressure has a volume to act on from the first step.
@@ -301,7 +311,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   InflationProblem problem(sheet, fixed);
   solve::NewtonOptions no;
   no.max_iterations = cfg["newton"]["max_iterations"].get<int>();
-  no.grad_tol = cfg["newton"]["grad_tol"].get<double>();
+  no.grad_tol = grad_tol;
   no.beta = cfg["newton"]["beta"].get<double>();
   no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
   {
@@ -331,6 +341,119 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   res.terms = sheet.energy(x);
   res.volume_mm3 = sheet.volume(x);
   res.x = std::move(x);
+  return res;
+}
+
+
+WarmStart prolongate(const SimulateResult& coarse, const sheet::SheetMesh& fine) {
+  sheet::InflatableSheet cs(coarse.mesh, coarse.physics);
+  WarmStart w;
+  transfer_positions(coarse.mesh, cs.positions(coarse.x, 0), cs.positions(coarse.x, 1), fine, w.top, w.bottom);
+  return w;
+}
+
+sheet::MeshingOptions meshing_options(const SimulateInput& input, const Json& cfg) {
+  sheet::MeshingOptions mo;
+  mo.max_area_mm2 = cfg["mesh"]["max_triangle_area_mm2"].get<double>();
+  if (mo.max_area_mm2 == 0)
+    mo.max_area_mm2 = auto_triangle_area(input.layout, cfg["mesh"]["auto_edges_per_channel"].get<int>());
+  mo.min_angle_deg = cfg["mesh"]["min_angle_deg"].get<double>();
+  mo.wall_interior_vertices = cfg["mesh"]["wall_interior_vertices"].get<bool>();
+  mo.spurious_edge_min_rel_length = cfg["mesh"]["spurious_edge_min_rel_length"].get<double>();
+  return mo;
+}
+}  // namespace
+
+void transfer_positions(const sheet::SheetMesh& coarse, const MatX3& top, const MatX3& bottom,
+                        const sheet::SheetMesh& fine, MatX3& fine_top, MatX3& fine_bottom) {
+  if (top.rows() != coarse.num_vertices() || bottom.rows() != coarse.num_vertices())
+    throw_internal("transfer_positions: positions do not match the coarse mesh");
+  const geometry::TriangleLocator loc(coarse.V, coarse.F);
+  fine_top.resize(fine.num_vertices(), 3);
+  fine_bottom.resize(fine.num_vertices(), 3);
+  for (Index v = 0; v < fine.num_vertices(); ++v) {
+    const geometry::Location l = loc.locate(fine.V.row(v).transpose());
+    if (l.face < 0) throw_internal("transfer_positions: a fine vertex has no coarse triangle");
+    Vec3 t = Vec3::Zero(), b = Vec3::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const Index c = coarse.F(l.face, k);
+      t += l.bary[k] * top.row(c).transpose();
+      b += l.bary[k] * bottom.row(c).transpose();
+    }
+    if (fine.fused[v]) t = b = 0.5 * (t + b);
+    fine_top.row(v) = t.transpose();
+    fine_bottom.row(v) = b.transpose();
+  }
+}
+
+SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const SimulateProgress& progress) {
+  Stopwatch tm;
+  sheet::SheetMesh mesh;
+  const sheet::MeshingOptions mo = input.has_mesh ? sheet::MeshingOptions{} : meshing_options(input, cfg);
+  if (input.has_mesh)
+    mesh = input.mesh;
+  else
+    mesh = sheet::mesh_layout(input.layout, mo);
+  double t_mesh = tm.seconds();
+
+  // Multilevel start (layouts only, started from the flat sheet): solve on coarser meshes of the same layout
+  // first, coarsest first, each level starting from the previous one's equilibrium. The slow part of an
+  // inflation is the large, soft motion of the whole sheet (popping, curling); a coarse mesh makes it for a
+  // fraction of the cost, and the fine level then mostly rounds the channels' cross-sections.
+  const Json& ml = cfg["multilevel"];
+  std::vector<double> areas;  // coarse levels, finest first
+  if (!input.has_mesh && !input.has_initial && !input.has_initial_state && !input.has_targets &&
+      cfg["attraction"]["weight"].get<double>() == 0 && mo.max_area_mm2 > 0) {
+    const Index fine_dof = 3 * (mesh.num_vertices() +
+                                static_cast<Index>(std::count(mesh.fused.begin(), mesh.fused.end(), char(0))));
+    const double f = ml["area_factor"].get<double>();
+    const double w = auto_triangle_area(input.layout, 1);  // area for one edge across a typical channel
+    const double e_min = ml["min_edges_per_channel"].get<double>();
+    const double a_max = w > 0 ? w / (e_min * e_min) : 0;  // coarsest area that keeps e_min edges
+    if (fine_dof >= ml["min_dof"].get<Index>() && a_max > 0)
+      for (double a = mo.max_area_mm2 * f;
+           static_cast<int>(areas.size()) < ml["max_levels"].get<int>() && a <= a_max * (1 + 1e-9); a *= f)
+        areas.push_back(a);
+  }
+  std::vector<LevelSummary> levels;
+  std::optional<SimulateResult> prev;
+  const int nlev = static_cast<int>(areas.size()) + 1;
+  for (std::size_t k = areas.size(); k-- > 0;) {
+    Stopwatch tl;
+    sheet::MeshingOptions mk = mo;
+    mk.max_area_mm2 = areas[k];
+    sheet::SheetMesh cm = sheet::mesh_layout(input.layout, mk);
+    const double t_cm = tl.seconds();
+    const int l = nlev - 1 - static_cast<int>(k);
+    spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2)", l, nlev, cm.num_vertices(), areas[k]);
+    std::optional<WarmStart> w;
+    if (prev) w = prolongate(*prev, cm);
+    SimulateResult rc = solve_on_mesh(std::move(cm), input, cfg, progress, w ? &*w : nullptr,
+                                      ml["coarse_grad_tol"].get<double>());
+    LevelSummary ls;
+    ls.sim_dof = rc.sim_dof;
+    ls.max_triangle_area_mm2 = areas[k];
+    ls.status = rc.report.status;
+    ls.iterations = rc.report.iterations;
+    ls.factorizations = rc.report.factorizations;
+    ls.t_mesh = t_cm;
+    ls.t_total = tl.seconds();
+    levels.push_back(ls);
+    spdlog::info("level {} of {}: {} DoF, {} after {} Newton iterations, {:.2f} s", l, nlev, rc.sim_dof,
+                 solve::to_string(rc.report.status), rc.report.iterations, ls.t_total);
+    prev = std::move(rc);
+  }
+  std::optional<WarmStart> w;
+  if (prev) {
+    w = prolongate(*prev, mesh);
+    prev.reset();
+    spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2)", nlev, nlev, mesh.num_vertices(),
+                 mo.max_area_mm2);
+  }
+  SimulateResult res = solve_on_mesh(std::move(mesh), input, cfg, progress, w ? &*w : nullptr,
+                                     cfg["newton"]["grad_tol"].get<double>());
+  res.t_mesh = t_mesh;
+  res.levels = std::move(levels);
   return res;
 }
 

@@ -6,46 +6,18 @@
 #include <cmath>
 
 #include "inflatable/simulate/simulate.hpp"
+#include "../support/channel_layout.hpp"
 #include "../support/sampling.hpp"
 
 using namespace inflatable;
 
-namespace {
-// `n` channels of width w between n + 1 walls of width d, length `len` (mm), polylines sampled every `seg`.
-sheet::Layout channel_layout(int n, double w, double d, double len, double seg) {
-  sheet::Layout L;
-  const int nx = static_cast<int>(std::round(len / seg));
-  std::vector<double> ys;
-  for (int c = 0; c <= n; ++c) {
-    ys.push_back(c * (w + d));
-    ys.push_back(c * (w + d) + d);
-  }
-  const double H = ys.back();
-  sheet::Polyline b;
-  b.closed = true;
-  for (int i = 0; i < nx; ++i) b.points.emplace_back(len * i / nx, 0.0);
-  for (std::size_t j = 0; j + 1 < ys.size(); ++j) b.points.emplace_back(len, ys[j]);
-  for (int i = nx; i > 0; --i) b.points.emplace_back(len * i / nx, H);
-  for (std::size_t j = ys.size() - 1; j > 0; --j) b.points.emplace_back(0.0, ys[j]);
-  L.boundary.push_back(b);
-  for (std::size_t j = 1; j + 1 < ys.size(); ++j) {
-    sheet::Polyline wall;
-    for (int i = 0; i <= nx; ++i) wall.points.emplace_back(len * i / nx, ys[j]);
-    L.walls.push_back(wall);
-  }
-  for (int c = 0; c <= n; ++c) L.fused_seeds.emplace_back(len / 2, c * (w + d) + d / 2);
-  L.spacing_mm = w + d;
-  L.source = "channels";
-  return L;
-}
-}  // namespace
 
 TEST_CASE("straight channels contract by (2w/pi + d)/(w + d) and keep their length", "[physics][validation][channels]") {
   for (double ratio : {2.0, 4.0}) {
     const double d = 2.0, w = ratio * d, len = 60.0;
     const int n = 5;
     simulate::SimulateInput in;
-    in.layout = channel_layout(n, w, d, len, 1.0);
+    in.layout = testing::channel_layout(n, w, d, len, 1.0);
     Json cfg = resolve_config(simulate::default_config(), Json::parse(R"({"newton": {"max_iterations": 3000}})"),
                               simulate::config_rules(), "test");
     simulate::SimulateResult r = simulate::run_simulate(in, cfg);

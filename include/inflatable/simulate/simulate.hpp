@@ -14,6 +14,15 @@ namespace inflatable::simulate {
 const Json& default_config();
 const std::vector<ConfigRule>& config_rules();
 
+// One coarse level of a multilevel solve (README: simulate, "multilevel").
+struct LevelSummary {
+  Index sim_dof = 0;
+  double max_triangle_area_mm2 = 0;
+  solve::NewtonStatus status = solve::NewtonStatus::MaxIterations;
+  int iterations = 0, factorizations = 0;
+  double t_mesh = 0, t_total = 0;  // seconds
+};
+
 struct SimulateResult {
   sheet::SheetMesh mesh;  // the rest sheet that was simulated
   VecX x;                 // equilibrium variables (mm), see InflatableSheet for the layout
@@ -25,6 +34,7 @@ struct SimulateResult {
   std::vector<int> pinned_vertices;  // rigid-motion pins (free boundary)
   sheet::SheetPhysics physics;  // as simulated (bending_stiffness resolved)
   double channel_width_mm = 0;   // typical channel width (channel_width_estimate)
+  std::vector<LevelSummary> levels;  // coarse levels solved before this one, coarsest first (may be empty)
 };
 
 // How the stage gets its sheet.
@@ -47,6 +57,14 @@ using SimulateProgress = std::function<void(const solve::NewtonIteration&)>;
 // Mesh (if needed), build the sheet, apply the boundary conditions of `config` (resolved), solve.
 // Throws Error(Input/Config) for bad input; solver trouble is reported in result.report.status.
 SimulateResult run_simulate(const SimulateInput& input, const Json& config, const SimulateProgress& progress = {});
+
+// Multilevel transfer: both sheets' positions (per vertex of `coarse`) carried to the vertices of `fine`, a
+// finer mesh of the same layout. Each fine vertex takes the barycentric combination of the coarse triangle
+// containing its rest position (the nearest one just outside), top and bottom sheets separately; a fused
+// fine vertex takes their mean (exact on coarse walls and curves, where both coincide). Affine
+// deformations are reproduced exactly.
+void transfer_positions(const sheet::SheetMesh& coarse, const MatX3& top, const MatX3& bottom,
+                        const sheet::SheetMesh& fine, MatX3& fine_top, MatX3& fine_bottom);
 
 // Automatic largest triangle area (mm^2) for a layout: about `edges_per_channel` edges across a typical
 // channel, whose width is estimated as 2 x (sheet area) / (total curve length). 0 if it cannot be estimated.

@@ -1,0 +1,77 @@
+// Multilevel inflation (simulate.cpp: coarse levels of the same layout start the fine solve): the transfer
+// between levels is exact for affine deformations, and the multilevel solve reaches the same equilibrium
+// as the direct one. (Whether it is faster depends on the size: scripts/bench-simulate.)
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "inflatable/sheet/mesher.hpp"
+#include "inflatable/simulate/simulate.hpp"
+#include "../support/channel_layout.hpp"
+
+using namespace inflatable;
+
+TEST_CASE("multilevel transfer reproduces affine deformations of both sheets", "[simulate][multilevel]") {
+  const sheet::Layout L = testing::channel_layout(3, 4.0, 2.0, 30.0, 1.0);
+  sheet::MeshingOptions coarse_opt, fine_opt;
+  coarse_opt.max_area_mm2 = 2.0;
+  fine_opt.max_area_mm2 = 0.2;
+  const sheet::SheetMesh coarse = sheet::mesh_layout(L, coarse_opt), fine = sheet::mesh_layout(L, fine_opt);
+  REQUIRE(fine.num_vertices() > 3 * coarse.num_vertices());
+  Mat3 A, B;
+  A << 0.9, 0.2, 0.0, -0.1, 1.1, 0.0, 0.3, -0.2, 1.0;
+  B << 1.0, -0.3, 0.0, 0.2, 0.8, 0.0, -0.1, 0.4, 1.0;
+  const Vec3 a(1.0, -2.0, 0.5), b(-0.5, 0.3, -1.5);
+  auto map = [](const Mat3& M, const Vec3& t, const Vec2& p) { return Vec3(M * Vec3(p.x(), p.y(), 0.0) + t); };
+  MatX3 top(coarse.num_vertices(), 3), bot(coarse.num_vertices(), 3);
+  for (Index v = 0; v < coarse.num_vertices(); ++v) {
+    top.row(v) = map(A, a, coarse.V.row(v).transpose()).transpose();
+    bot.row(v) = map(B, b, coarse.V.row(v).transpose()).transpose();
+  }
+  MatX3 ft, fb;
+  simulate::transfer_positions(coarse, top, bot, fine, ft, fb);
+  double err = 0;
+  for (Index v = 0; v < fine.num_vertices(); ++v) {
+    const Vec2 p = fine.V.row(v).transpose();
+    Vec3 et = map(A, a, p), eb = map(B, b, p);
+    if (fine.fused[v]) et = eb = 0.5 * (et + eb);
+    err = std::max({err, (ft.row(v).transpose() - et).norm(), (fb.row(v).transpose() - eb).norm()});
+  }
+  INFO("largest deviation from the affine maps: " << err << " mm");
+  CHECK(err < 1e-9);
+}
+
+TEST_CASE("multilevel inflation reaches the direct equilibrium", "[simulate][multilevel][validation]") {
+  simulate::SimulateInput in;
+  in.layout = testing::channel_layout(3, 4.0, 2.0, 30.0, 1.0);
+  auto run = [&](const char* ml) {
+    const Json user = Json::parse(std::string(R"({"mesh": {"auto_edges_per_channel": 8}, "multilevel": )") + ml + "}");
+    return simulate::run_simulate(in, resolve_config(simulate::default_config(), user, simulate::config_rules(), "test"));
+  };
+  const simulate::SimulateResult direct = run(R"({"max_levels": 0})");
+  const simulate::SimulateResult multi = run(R"({"min_dof": 0})");
+  REQUIRE(direct.report.status == solve::NewtonStatus::Converged);
+  REQUIRE(multi.report.status == solve::NewtonStatus::Converged);
+  REQUIRE(direct.levels.empty());
+  REQUIRE(multi.levels.size() == 1);  // 8 edges per channel -> one coarse level at 4 (>= 3)
+  CHECK(multi.levels[0].status == solve::NewtonStatus::Converged);
+  REQUIRE(multi.mesh.num_vertices() == direct.mesh.num_vertices());
+  INFO("direct: " << direct.report.iterations << " iterations; multilevel: " << multi.levels[0].iterations << " coarse ("
+                  << multi.levels[0].sim_dof << " DoF) + " << multi.report.iterations << " fine (" << multi.sim_dof << " DoF)");
+  // Same shape up to a rigid motion (the free sheet's frame comes from its start): compare distances
+  // between wall vertices, relative to the sheet's diagonal.
+  sheet::InflatableSheet sd(direct.mesh, direct.physics), sm(multi.mesh, multi.physics);
+  const MatX3 Pd = sd.positions(direct.x, 0), Pm = sm.positions(multi.x, 0);
+  std::vector<Index> walls;
+  for (Index v = 0; v < direct.mesh.num_vertices(); v += 7)
+    if (direct.mesh.fused[v]) walls.push_back(v);
+  const double diag = (direct.mesh.V.colwise().maxCoeff() - direct.mesh.V.colwise().minCoeff()).norm();
+  double worst = 0;
+  for (std::size_t i = 0; i < walls.size(); ++i)
+    for (std::size_t j = i + 1; j < walls.size(); ++j) {
+      const double dd = (Pd.row(walls[i]) - Pd.row(walls[j])).norm(), dm = (Pm.row(walls[i]) - Pm.row(walls[j])).norm();
+      worst = std::max(worst, std::abs(dd - dm) / diag);
+    }
+  INFO("largest change of a distance between wall vertices: " << 100 * worst << " % of the diagonal");
+  CHECK(worst < 1e-3);
+  CHECK(std::abs(multi.volume_mm3 - direct.volume_mm3) < 1e-3 * direct.volume_mm3);
+}
