@@ -441,6 +441,12 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     levels.push_back(ls);
     spdlog::info("level {} of {}: {} DoF, {} after {} Newton iterations, {:.2f} s", l, nlev, rc.sim_dof,
                  solve::to_string(rc.report.status), rc.report.iterations, ls.t_total);
+    if (!rc.x.allFinite()) {
+      // A coarse level that blew up gives no start: the sheet itself starts from the configured start.
+      spdlog::warn("level {} of {}: non-finite state; the fine level starts from the configured start", l, nlev);
+      prev.reset();
+      break;
+    }
     prev = std::move(rc);
   }
   std::optional<WarmStart> w;
