@@ -394,7 +394,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     mesh = input.mesh;
   else
     mesh = sheet::mesh_layout(input.layout, mo);
-  double t_mesh = tm.seconds();
+  const double t_mesh = tm.seconds();
 
   // Multilevel start (layouts only, started from the flat sheet): solve on coarser meshes of the same layout
   // first, coarsest first, each level starting from the previous one's equilibrium. The slow part of an
@@ -423,7 +423,6 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     sheet::MeshingOptions mk = mo;
     mk.max_area_mm2 = areas[k];
     sheet::SheetMesh cm = sheet::mesh_layout(input.layout, mk);
-    const double t_cm = tl.seconds();
     const int l = nlev - 1 - static_cast<int>(k);
     spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2)", l, nlev, cm.num_vertices(), areas[k]);
     std::optional<WarmStart> w;
@@ -436,7 +435,6 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     ls.status = rc.report.status;
     ls.iterations = rc.report.iterations;
     ls.factorizations = rc.report.factorizations;
-    ls.t_mesh = t_cm;
     ls.t_total = tl.seconds();
     levels.push_back(ls);
     spdlog::info("level {} of {}: {} DoF, {} after {} Newton iterations, {:.2f} s", l, nlev, rc.sim_dof,

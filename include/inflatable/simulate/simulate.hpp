@@ -20,7 +20,7 @@ struct LevelSummary {
   double max_triangle_area_mm2 = 0;
   solve::NewtonStatus status = solve::NewtonStatus::MaxIterations;
   int iterations = 0, factorizations = 0;
-  double t_mesh = 0, t_total = 0;  // seconds
+  double t_total = 0;  // seconds: meshing and solving this level
 };
 
 struct SimulateResult {
