@@ -234,8 +234,10 @@ int run(const SimulateArgs& a) {
                  {"last_tau", r.report.last_tau},
                  {"factor_nnz", r.report.factor_nnz}};
   {
-    Json h = {{"energy", Json::array()}, {"grad_norm", Json::array()}, {"tau", Json::array()}, {"alpha", Json::array()}};
+    Json h = {{"energy", Json::array()}, {"grad_norm", Json::array()}, {"tau", Json::array()}, {"alpha", Json::array()},
+              {"step_max_mm", Json::array()}};
     for (const auto& it : r.report.history) {
+      h["step_max_mm"].push_back(it.step_max * r.length_scale_mm);
       h["energy"].push_back(it.energy);
       h["grad_norm"].push_back(it.grad_norm);
       h["tau"].push_back(it.tau);

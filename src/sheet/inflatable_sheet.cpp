@@ -351,8 +351,7 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
       const Index f = e < m ? e : e - m;
       const Mat3 X = corners(x, e);
       Mat9 He, Hp;
-      membrane_element(X, rest_[f], params(f), nullptr, &He);
-      if (project) project_psd(He);
+      membrane_element(X, rest_[f], params(f), nullptr, &He, nullptr, project);
       if (!wall_face_[f]) {
         pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, &Hp);
         He += Hp;

@@ -1,6 +1,8 @@
 // Tension-field incompressible neo-Hookean membrane element (see membrane.hpp for the formulas).
 #include "inflatable/sheet/membrane.hpp"
 
+#include <Eigen/Eigenvalues>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -204,7 +206,7 @@ TensionState classify_tension_state(const Mat2& C) {
 Mat32 deformation_gradient(const Mat3& X, const RestTriangle& r) { return X * r.D.transpose(); }
 
 double membrane_element(const Mat3& X, const RestTriangle& r, const MembraneParams& p, Vec9* grad,
-                        Mat9* hess, TensionState* state) {
+                        Mat9* hess, TensionState* state, bool project) {
   const Mat32 F = X * r.D.transpose();
   const Mat2 C = F.transpose() * F;
   MembraneDensity dens;
@@ -214,6 +216,16 @@ double membrane_element(const Mat3& X, const RestTriangle& r, const MembranePara
   // Zero stress (and zero geometric stiffness) only in a slack element without compression stiffness.
   const bool slack = dens.state == TensionState::Slack && !(p.tension_field && p.compression_eps > 0.0);
   const Mat2 S = 2.0 * dens.dpsi_dC;  // PK2 stress
+  Mat2 Sh = S;                         // stress in the geometric stiffness (its PSD part when projecting)
+  if (hess && project) {
+    const SymEig2 es = sym_eig2(S);
+    if (es.lambda[1] < 0)
+      Sh = std::max(es.lambda[0], 0.0) * es.q1 * es.q1.transpose();
+    Eigen::SelfAdjointEigenSolver<Mat3> el;
+    el.computeDirect(dens.d2psi_dC2);
+    if (el.eigenvalues()[0] < 0)
+      dens.d2psi_dC2 = el.eigenvectors() * el.eigenvalues().cwiseMax(0.0).asDiagonal() * el.eigenvectors().transpose();
+  }
 
   if (grad) {
     if (slack) {
@@ -253,7 +265,7 @@ double membrane_element(const Mat3& X, const RestTriangle& r, const MembranePara
         }
       }
       if (!slack) {
-        const Mat3 K = A * (r.D.transpose() * S * r.D);
+        const Mat3 K = A * (r.D.transpose() * Sh * r.D);
         for (int a = 0; a < 3; ++a) {
           for (int b = 0; b < 3; ++b) {
             const double kab = 0.5 * (K(a, b) + K(b, a));  // exactly symmetric

@@ -335,6 +335,7 @@ SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, 
   Stopwatch tsol;
   VecX xs = problem.to_scaled(x);
   res.report = newton.solve(xs, progress);
+  res.length_scale_mm = problem.length_scale();
   res.t_solve = tsol.seconds();
   x = problem.from_scaled(xs);
   if (use_frame) apply_frame(sheet, x, frame, false);

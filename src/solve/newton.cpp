@@ -229,7 +229,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     }
     x = x_trial;  // the state of the problem is at x_trial = x
     E = E_new;
-    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, gd};
+    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, alpha * d.cwiseAbs().maxCoeff(), gd};
     rep.history.push_back(rec);
     if (on_iteration) on_iteration(rec);
   }

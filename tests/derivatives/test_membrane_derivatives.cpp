@@ -492,3 +492,48 @@ TEST_CASE("membrane energy is independent of the rest orientation (bottom sheet)
     }
   }
 }
+
+TEST_CASE("membrane projected Hessian: PSD in every state, exact where the density's parts are PSD", "[membrane]") {
+  std::mt19937 rng(23);
+  int exact_cases = 0, projected_cases = 0;
+  for (bool tf : {true, false}) {
+    for (TensionState state : {TensionState::Slack, TensionState::Uniaxial, TensionState::Biaxial}) {
+      if (!tf && state != TensionState::Biaxial) continue;
+      MembraneParams p{3.75, 1e-6, tf};
+      p.compression_eps = tf ? 1e-3 : 0.0;
+      for (int trial = 0; trial < 12; ++trial) {
+        const Tri t = random_rest(rng);
+        // Without the tension field, also compressed and mixed stretches (indefinite neo-Hookean Hessians).
+        const Vec2 s = tf ? random_stretches(rng, state, true) : Vec2(uniform(rng, 0.6, 1.5), uniform(rng, 0.5, 0.9));
+        const Mat32 F = make_F(std::max(s[0], s[1]), std::min(s[0], s[1]), uniform(rng, 0, 3.14), random_rotation(rng));
+        const Mat3 X = corners(F, t, Vec3(uniform(rng, -2, 2), uniform(rng, -2, 2), uniform(rng, -2, 2)));
+        Mat9 H, Hp;
+        Vec9 g, gp;
+        const double E = membrane_element(X, t.r, p, &g, &H, nullptr, false);
+        const double Ep = membrane_element(X, t.r, p, &gp, &Hp, nullptr, true);
+        CHECK(Ep == E);  // projection touches the Hessian only
+        CHECK((gp - g).norm() == 0.0);
+        const double scale = std::max(H.cwiseAbs().maxCoeff(), 1e-300);
+        CHECK((Hp - Hp.transpose()).cwiseAbs().maxCoeff() <= 1e-14 * scale);
+        Eigen::SelfAdjointEigenSolver<Mat9> es(Hp);
+        INFO("state " << int(state) << " tension_field " << tf << " min eigenvalue " << es.eigenvalues().minCoeff());
+        CHECK(es.eigenvalues().minCoeff() >= -1e-12 * scale);
+        // The projection is inactive exactly when the 3x3 density Hessian in C and the stress are PSD.
+        const Mat2 C = F.transpose() * F;
+        const MembraneDensity d = membrane_density(C, p, true);
+        Eigen::SelfAdjointEigenSolver<Mat3> el(d.d2psi_dC2);
+        Eigen::SelfAdjointEigenSolver<Mat2> ess(d.dpsi_dC);
+        const bool parts_psd = el.eigenvalues().minCoeff() >= 0 && ess.eigenvalues().minCoeff() >= 0;
+        if (parts_psd) {
+          ++exact_cases;
+          CHECK((Hp - H).cwiseAbs().maxCoeff() <= 1e-12 * scale);
+        } else {
+          ++projected_cases;
+          CHECK((Hp - H).cwiseAbs().maxCoeff() > 1e-10 * scale);
+        }
+      }
+    }
+  }
+  CHECK(exact_cases > 0);
+  CHECK(projected_cases > 0);
+}

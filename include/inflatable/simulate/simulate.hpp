@@ -34,6 +34,7 @@ struct SimulateResult {
   std::vector<int> pinned_vertices;  // rigid-motion pins (free boundary)
   sheet::SheetPhysics physics;  // as simulated (bending_stiffness resolved)
   double channel_width_mm = 0;   // typical channel width (channel_width_estimate)
+  double length_scale_mm = 1;    // L of the nondimensional Newton variables (x / L): flat sheet's diagonal
   std::vector<LevelSummary> levels;  // coarse levels solved before this one, coarsest first (may be empty)
 };
 

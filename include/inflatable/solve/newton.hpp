@@ -73,6 +73,7 @@ std::string to_string(NewtonStatus s);
 struct NewtonIteration {
   int iteration;
   double energy, grad_norm, tau, step_length, alpha;
+  double step_max;  // largest absolute entry of the accepted step (variables' units)
   bool gradient_descent;
 };
 
