@@ -103,8 +103,8 @@ Mat32 deformation_gradient(const Mat3& X, const RestTriangle& r);
 //   in C and the 2x2 stress of the geometric term A (D^T S D) (x) I_3 are each replaced by their PSD parts
 //   (closed-form 3x3 and 2x2 eigen-decompositions), so H = A [W^T L+ W + (D^T S+ D) (x) I_3] is PSD by
 //   construction. It equals the exact Hessian whenever L and S are PSD (e.g. every taut state near rest)
-//   and costs a fraction of a 9x9 eigen-decomposition (the 400k-DoF benchmark's Hessian assembly went
-//   from 18 s to 7 s). Not the Frobenius-nearest PSD matrix; Newton only needs a PSD model.
+//   and costs a fraction of a 9x9 eigen-decomposition (the 400k-DoF benchmark's fine-level Hessian assembly went
+//   from 18 s to 6-8 s). Not the Frobenius-nearest PSD matrix; Newton only needs a PSD model.
 // state (optional): the branch of the density that was used (always Biaxial when tension_field = false; use
 //   tension_state() for the physical classification).
 // No heap allocation.
