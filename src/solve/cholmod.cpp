@@ -4,6 +4,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "inflatable/core/error.hpp"
@@ -16,28 +17,41 @@ namespace {
 // CHOLMOD 3 (SuiteSparse 5, Debian 12) opens its supernodal loops with a hard-coded
 // `num_threads(CHOLMOD_OMP_NUM_THREADS)` = 4, which ignores omp_set_num_threads. On a 2-core machine
 // every supernode then wakes 4 threads through futexes: measured 550 000 context switches and 40 %
-// system time on a 33 000-DoF sheet. With n = 1 the call runs on the master thread of an active
-// 2-thread region with max-active-levels 1, so every nested region inside CHOLMOD and OpenBLAS
-// (OpenMP variant) is serialised; the second thread waits at the barrier. With n > 1 the OpenMP thread
-// count is set to n for the call (CHOLMOD's own loops still ask for 4).
+// system time on a 33 000-DoF sheet, and a 400 000-DoF factorization 5x slower (13-15 s against 2.7 s).
+// - n = 1: the call runs on the master thread of an active 2-thread region with max-active-levels 1, so
+//   every nested region inside CHOLMOD and OpenBLAS (OpenMP variant) is serialised; the second thread
+//   waits at the barrier.
+// - n > 1 from outside any parallel region: the call runs inside a host `teams` region of one team with
+//   thread_limit = min(n, cores). The thread limit caps CHOLMOD's num_threads(4) loops as well as the BLAS,
+//   so nothing oversubscribes (the same effect as OMP_THREAD_LIMIT, which OpenMP only reads at start-up).
+//   omp_set_dynamic is no alternative: OpenBLAS splits its work for the threads it asked for and spins
+//   forever when the runtime hands it fewer.
+// - n > 1 inside a parallel region (a host teams region may not be nested there): as n = 1.
 template <class F>
 auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
-  if (n == 1 && omp_get_max_threads() > 1 && !omp_in_parallel()) {
-    const int saved_levels = omp_get_max_active_levels();
-    omp_set_max_active_levels(1);
-    decltype(f()) result{};
+  const int cores = std::max(1, omp_get_num_procs());
+  if (n <= 0) n = cores;
+  n = std::min(n, cores);
+  decltype(f()) result{};
+  if (n == 1 || omp_get_level() > 0) {
+    if (omp_get_max_threads() > 1 && !omp_in_parallel()) {
+      const int saved_levels = omp_get_max_active_levels();
+      omp_set_max_active_levels(1);
 #pragma omp parallel num_threads(2)
-    {
+      {
 #pragma omp master
-      result = f();
+        result = f();
+      }
+      omp_set_max_active_levels(saved_levels);
+      return result;
     }
-    omp_set_max_active_levels(saved_levels);
-    return result;
+    return f();
   }
   const int saved = omp_get_max_threads();
-  if (n > 0) omp_set_num_threads(n);
-  auto result = f();
-  if (n > 0) omp_set_num_threads(saved);
+  omp_set_num_threads(n);
+#pragma omp teams num_teams(1) thread_limit(n)
+  { result = f(); }
+  omp_set_num_threads(saved);
   return result;
 }
 }  // namespace
@@ -49,6 +63,7 @@ struct CholmodSolver::Impl {
   Ordering ordering;
   bool factor_ok = false;
   Index n = 0;
+  double flops = 0;  // floating-point operations of one numeric factorization (symbolic analysis)
 
   explicit Impl(Ordering o) : ordering(o) {
     cholmod_l_start(&c);
@@ -57,6 +72,14 @@ struct CholmodSolver::Impl {
     c.quick_return_if_not_posdef = 1;
     c.print = 0;
     c.error_handler = nullptr;
+    // Supernode amalgamation (relaxed supernodes): CHOLMOD's defaults (nrelax 4, 16, 48) are tuned for
+    // scalar problems; every node here has 3 DoF and a 3x3 block per mesh edge. Merging up to 4x larger
+    // supernodes adds a few explicit zeros but feeds the BLAS larger blocks: measured per factorization
+    // on the forward design (33 000 DoF) 89 -> 60 ms, at 410 000 DoF 2.65 -> 2.2 s (one thread) and
+    // -> 1.6-2.0 s (two BLAS threads), for 13 % more factor memory (1.05 -> 1.19 GiB peak).
+    c.nrelax[0] = 16;
+    c.nrelax[1] = 64;
+    c.nrelax[2] = 192;
     switch (ordering) {
       case Ordering::Auto:
         break;
@@ -106,9 +129,18 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   for (Index j = 0; j <= p.n; ++j) cp[j] = static_cast<SuiteSparse_long>(p.col_ptr[j]);
   for (Index k = 0; k < p.nnz(); ++k) ri[k] = static_cast<SuiteSparse_long>(p.row_idx[k]);
   std::memset(m.A->x, 0, sizeof(double) * static_cast<size_t>(p.nnz()));
-  m.L = with_cholmod_threads(blas_threads_, [&] { return cholmod_l_analyze(m.A, &m.c); });
+  m.L = with_cholmod_threads(blas_threads_ > 0 ? blas_threads_ : 1, [&] { return cholmod_l_analyze(m.A, &m.c); });
   if (!m.L || m.c.status < CHOLMOD_OK)
     throw_internal("CHOLMOD: symbolic analysis failed (status " + std::to_string(m.c.status) + ")");
+  m.flops = m.c.fl;
+}
+
+int CholmodSolver::threads() const {
+  if (blas_threads_ > 0) return blas_threads_;
+  // Automatic: the BLAS only gains on large supernodes. Measured per factorization (2 cores, amalgamated
+  // supernodes): 33 000 DoF (7.4e8 flops) 59 ms on one thread against 68 ms on two; 103 000 DoF (about
+  // 5e9 flops) 0.33 s either way; 410 000 DoF (4.0e10 flops) 2.2 s against 1.6-2.0 s.
+  return impl_->flops >= kParallelFlops ? 0 : 1;
 }
 
 bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
@@ -119,7 +151,7 @@ bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
   std::memcpy(m.A->x, values.data(), sizeof(double) * values.size());
   double beta[2] = {shift, 0.0};
   const int ok =
-      with_cholmod_threads(blas_threads_, [&] { return cholmod_l_factorize_p(m.A, beta, nullptr, 0, m.L, &m.c); });
+      with_cholmod_threads(threads(), [&] { return cholmod_l_factorize_p(m.A, beta, nullptr, 0, m.L, &m.c); });
   m.factor_ok = ok && m.c.status == CHOLMOD_OK && m.L->minor == m.L->n;
   if (!m.factor_ok && m.c.status != CHOLMOD_NOT_POSDEF && m.c.status < CHOLMOD_OK)
     throw_internal("CHOLMOD: numeric factorization failed (status " + std::to_string(m.c.status) + ")");
@@ -139,7 +171,7 @@ void CholmodSolver::solve(const VecX& b, VecX& x) const {
   B.x = const_cast<double*>(b.data());
   B.xtype = CHOLMOD_REAL;
   B.dtype = CHOLMOD_DOUBLE;
-  cholmod_dense* X = with_cholmod_threads(blas_threads_, [&] { return cholmod_l_solve(CHOLMOD_A, m.L, &B, &m.c); });
+  cholmod_dense* X = with_cholmod_threads(threads(), [&] { return cholmod_l_solve(CHOLMOD_A, m.L, &B, &m.c); });
   if (!X) throw_internal("CHOLMOD: solve failed");
   x = Eigen::Map<VecX>(static_cast<double*>(X->x), m.n);
   cholmod_l_free_dense(&X, &m.c);

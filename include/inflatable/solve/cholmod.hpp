@@ -30,17 +30,19 @@ class CholmodSolver {
   // Nonzeros of the factor L (after analyze / factorize).
   double factor_nnz() const;
   std::string ordering_name() const;
-  // Threads CHOLMOD and its (OpenMP) BLAS may use. Default 1: the call runs serialised inside an active
-  // 2-thread OpenMP region (see cholmod.cpp), because Debian's CHOLMOD 3 opens its supernodal loops with a
-  // hard-coded 4 threads; on the 2-core reference machine that oversubscription made the factorization
-  // 1.5x slower (futex storms, 40 % system time). n > 1 sets the OpenMP thread count for the call (CHOLMOD's
-  // own loops still ask for 4); 0 = the OpenMP default.
+  // Threads CHOLMOD and its (OpenMP) BLAS may use, at most one per core. 1 runs the call serialised;
+  // n > 1 runs it in a host OpenMP teams region whose thread limit caps Debian CHOLMOD 3's hard-coded
+  // 4-thread loops (see cholmod.cpp for why and the measured figures). 0 = automatic: one per core when a
+  // factorization needs at least kParallelFlops (about 150 000 DoF of a sheet), else 1. Called from inside
+  // a parallel region, CHOLMOD always runs serialised.
   void set_blas_threads(int n) { blas_threads_ = n; }
+  static constexpr double kParallelFlops = 1e10;
+  int threads() const;  // the thread request of the next call (0 = one per core)
 
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  int blas_threads_ = 1;
+  int blas_threads_ = 0;
 };
 
 }  // namespace inflatable::solve

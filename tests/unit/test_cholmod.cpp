@@ -1,0 +1,102 @@
+// CholmodSolver: the same factorization and solution (to round-off) whatever its thread setting (serialised, automatic,
+// host teams region with a thread limit, or called from inside a parallel region), and a non-positive-
+// definite matrix reported as such on every path.
+#include <catch2/catch.hpp>
+#include <omp.h>
+
+#include <cmath>
+
+#include "inflatable/solve/cholmod.hpp"
+
+using namespace inflatable;
+using namespace inflatable::solve;
+
+namespace {
+// Upper triangle of the 5-point Laplacian of an m x m grid plus c I (SPD for c > 0, indefinite for c < -8).
+void grid_laplacian(int m, double c, SparsityPattern& pat, std::vector<double>& val) {
+  const int n = m * m;
+  pat.n = n;
+  pat.col_ptr.assign(1, 0);
+  pat.row_idx.clear();
+  val.clear();
+  for (int j = 0; j < n; ++j) {
+    const int r = j / m, q = j % m;
+    if (r > 0) {
+      pat.row_idx.push_back(j - m);
+      val.push_back(-1.0);
+    }
+    if (q > 0) {
+      pat.row_idx.push_back(j - 1);
+      val.push_back(-1.0);
+    }
+    pat.row_idx.push_back(j);
+    val.push_back(4.0 + c);
+    pat.col_ptr.push_back(static_cast<Index>(pat.row_idx.size()));
+  }
+}
+
+VecX apply(const SparsityPattern& pat, const std::vector<double>& val, double shift, const VecX& x) {
+  VecX y;
+  symmetric_multiply(pat, val, x, y);
+  return y + shift * x;
+}
+}  // namespace
+
+TEST_CASE("CHOLMOD gives the same solution on one thread, on every core and inside a parallel region",
+          "[solve][unit]") {
+  SparsityPattern pat;
+  std::vector<double> val;
+  grid_laplacian(120, 1e-3, pat, val);
+  VecX b(pat.n);
+  for (Index i = 0; i < pat.n; ++i) b[i] = std::sin(0.37 * static_cast<double>(i)) + 0.1;
+
+  CholmodSolver ref;
+  ref.set_blas_threads(1);
+  ref.analyze(pat);
+  REQUIRE(ref.threads() == 1);
+  REQUIRE(ref.factorize(val, 0.5));
+  VecX x_ref;
+  ref.solve(b, x_ref);
+  const double res = (apply(pat, val, 0.5, x_ref) - b).norm() / b.norm();
+  CHECK(res < 1e-12);
+
+  for (int threads : {0, 2, 8}) {
+    CAPTURE(threads);
+    CholmodSolver s;
+    s.set_blas_threads(threads);
+    s.analyze(pat);
+    CHECK(s.threads() == (threads == 0 ? 1 : threads));  // automatic: one thread for this small grid
+    REQUIRE(s.factorize(val, 0.5));
+    VecX x;
+    s.solve(b, x);
+    CHECK((x - x_ref).norm() <= 1e-12 * x_ref.norm());
+    // Negative definite after the shift: reported, on the threaded path too.
+    CHECK_FALSE(s.factorize(val, -9.0));
+    CHECK_FALSE(s.factorized());
+    REQUIRE(s.factorize(val, 0.5));
+
+    // From inside a parallel region (no host teams region can open there): serialised, same result.
+    VecX x_par;
+    bool ok = false;
+#pragma omp parallel num_threads(2)
+    {
+#pragma omp single
+      {
+        ok = s.factorize(val, 0.5);
+        if (ok) s.solve(b, x_par);
+      }
+    }
+    REQUIRE(ok);
+    CHECK((x_par - x_ref).norm() <= 1e-12 * x_ref.norm());
+  }
+}
+
+TEST_CASE("CHOLMOD's automatic thread choice follows the factorization's flop count", "[solve][unit]") {
+  SparsityPattern pat;
+  std::vector<double> val;
+  grid_laplacian(40, 1.0, pat, val);
+  CholmodSolver s;  // default: automatic
+  s.analyze(pat);
+  // A 1600-unknown grid needs far fewer than kParallelFlops: one thread.
+  CHECK(s.threads() == 1);
+}
