@@ -64,7 +64,7 @@ struct NewtonOptions {
   int project_off_after = 15;
   int project_on_after = 5;
   CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
-  int blas_threads = 0;  // threads inside CHOLMOD, 0 = one per core (CholmodSolver::set_blas_threads)
+  int blas_threads = 0;  // threads inside CHOLMOD, 0 = automatic (CholmodSolver::set_blas_threads)
 };
 
 enum class NewtonStatus { Converged, MaxIterations, LineSearchFailed, ShiftDiverged, NonFinite };
