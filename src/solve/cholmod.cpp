@@ -138,7 +138,7 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
 int CholmodSolver::threads() const {
   if (blas_threads_ > 0) return blas_threads_;
   // Automatic: the BLAS only gains on large supernodes. Measured per factorization (2 cores, amalgamated
-  // supernodes): 33 000 DoF (7.4e8 flops) 59 ms on one thread against 68 ms on two; 103 000 DoF (about
+  // supernodes): 33 000 DoF (7.4e8 flops) 59 ms on one thread against 63-72 ms on two; 103 000 DoF (about
   // 5e9 flops) 0.33 s either way; 410 000 DoF (4.0e10 flops) 2.2 s against 1.6-2.0 s.
   return impl_->flops >= kParallelFlops ? 0 : 1;
 }

@@ -91,7 +91,7 @@ TEST_CASE("CHOLMOD gives the same solution on one thread, on every core and insi
   }
 }
 
-TEST_CASE("CHOLMOD's automatic thread choice follows the factorization's flop count", "[solve][unit]") {
+TEST_CASE("CHOLMOD's automatic thread choice keeps a small factorization on one thread", "[solve][unit]") {
   SparsityPattern pat;
   std::vector<double> val;
   grid_laplacian(40, 1.0, pat, val);
