@@ -100,3 +100,39 @@ TEST_CASE("CHOLMOD's automatic thread choice keeps a small factorization on one 
   // A 1600-unknown grid needs far fewer than kParallelFlops: one thread.
   CHECK(s.threads() == 1);
 }
+
+TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under every ordering", "[solve][unit]") {
+  // The factorization runs on a pre-permuted copy of the matrix (cholmod.cpp): every value must reach
+  // its permuted slot and the solution must come back in the caller's order. Distinct edge weights and
+  // diagonal entries make any misplaced value show in the residual.
+  SparsityPattern pat;
+  std::vector<double> val;
+  const int m = 40;
+  grid_laplacian(m, 0.0, pat, val);
+  std::vector<double> diag(static_cast<std::size_t>(pat.n), 1e-2);
+  for (Index j = 0; j < pat.n; ++j)
+    for (Index k = pat.col_ptr[j]; k < pat.col_ptr[j + 1]; ++k) {
+      const Index i = pat.row_idx[k];
+      if (i == j) continue;
+      const double w = 1.0 + 0.5 * std::sin(1.3 * static_cast<double>(i) + 0.7 * static_cast<double>(j));
+      val[static_cast<std::size_t>(k)] = -w;
+      diag[static_cast<std::size_t>(i)] += w;
+      diag[static_cast<std::size_t>(j)] += w;
+    }
+  for (Index j = 0; j < pat.n; ++j)
+    val[static_cast<std::size_t>(pat.col_ptr[j + 1] - 1)] = diag[static_cast<std::size_t>(j)];  // diagonal last
+  VecX b(pat.n);
+  for (Index i = 0; i < pat.n; ++i) b[i] = std::cos(0.11 * static_cast<double>(i * i)) + 0.2;
+  for (auto ord : {CholmodSolver::Ordering::Auto, CholmodSolver::Ordering::Amd, CholmodSolver::Ordering::Metis,
+                   CholmodSolver::Ordering::Nesdis}) {
+    CholmodSolver s(ord);
+    s.analyze(pat);
+    for (double shift : {0.0, 0.3}) {
+      INFO("ordering " << s.ordering_name() << ", shift " << shift);
+      REQUIRE(s.factorize(val, shift));
+      VecX x;
+      s.solve(b, x);
+      CHECK((apply(pat, val, shift, x) - b).norm() <= 1e-11 * b.norm());
+    }
+  }
+}
