@@ -58,18 +58,19 @@ auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
 
 struct CholmodSolver::Impl {
   cholmod_common c{};
-  // The matrix CHOLMOD factorizes: P A P^T as its lower triangle, P the fill-reducing ordering found in
-  // analyze(). The factor L is analysed for the natural ordering of this pre-permuted matrix, so every
-  // numeric factorization feeds CHOLMOD its input as is; for the upper triangle of A with the ordering
-  // left to CHOLMOD, cholmod_factorize would build the transposed permuted copy of the whole matrix on
-  // every call (allocation, counting pass, scatter). Measured per factorization: forward design (33 000
-  // DoF) 71 -> 66 ms, 410 000 DoF 1.97 -> 1.61 s and 2.35 -> 2.00 s (two threads), 35 MB less peak memory;
-  // the analysis costs one extra pass over the pattern and a cheap second symbolic analysis (+1.0 s at
-  // 410 000 DoF, where the METIS ordering alone takes 2.9 s), repaid by the third factorization.
+  // The matrix given to CHOLMOD. After analyze(): the caller's upper triangle, with the fill-reducing
+  // ordering left to CHOLMOD. For that input every cholmod_factorize builds a transposed, permuted copy of
+  // the whole matrix (allocation, counting pass, scatter). So at the first factorization (unless
+  // set_prepermute(false)) the solver switches to P A P^T as its lower triangle, analysed in its natural
+  // order, which CHOLMOD factorizes as it stands; the factor is the same to the last bit. Measured per
+  // factorization: forward design (33 000 DoF) 71 -> 66 ms; 410 000 DoF 1.97 -> 1.61 s and 2.35 -> 2.00 s
+  // (two threads), 26 MiB less peak memory (1187 -> 1161 MiB in bench-simulate). The switch costs one pass
+  // over the pattern and a second symbolic analysis without ordering, 1.0 s at 410 000 DoF (METIS: 2.9 s).
   cholmod_sparse* A = nullptr;
   cholmod_factor* L = nullptr;
-  std::vector<Index> to_permuted;             // value k of the caller's pattern -> its slot in A->x
-  std::vector<SuiteSparse_long> perm;         // row k of P A P^T is row perm[k] of A
+  bool permuted = false;                 // A holds P A P^T (lower), L its natural-order analysis
+  std::vector<Index> to_permuted;        // permuted: value k of the caller's pattern -> its slot in A->x
+  std::vector<SuiteSparse_long> perm;    // permuted: row k of P A P^T is row perm[k] of the caller's matrix
   Ordering ordering;
   bool factor_ok = false;
   Index n = 0;
@@ -128,84 +129,104 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   if (m.L) cholmod_l_free_factor(&m.L, &m.c);
   if (m.A) cholmod_l_free_sparse(&m.A, &m.c);
   m.factor_ok = false;
+  m.permuted = false;
+  m.to_permuted.clear();
+  m.perm.clear();
   m.n = p.n;
-  const auto n = static_cast<size_t>(p.n), nnz = static_cast<size_t>(p.nnz());
-  auto allocate = [&](int stype) {
-    cholmod_sparse* a = cholmod_l_allocate_sparse(n, n, nnz, /*sorted*/ 1, /*packed*/ 1, stype, CHOLMOD_REAL, &m.c);
-    if (!a) throw_internal("CHOLMOD: cannot allocate a " + std::to_string(p.n) + " x " + std::to_string(p.n) +
+  m.A = cholmod_l_allocate_sparse(static_cast<size_t>(p.n), static_cast<size_t>(p.n),
+                                  static_cast<size_t>(p.nnz()), /*sorted*/ 1, /*packed*/ 1, /*stype*/ 1,
+                                  CHOLMOD_REAL, &m.c);
+  if (!m.A) throw_internal("CHOLMOD: cannot allocate a " + std::to_string(p.n) + " x " + std::to_string(p.n) +
                            " matrix with " + std::to_string(p.nnz()) + " nonzeros");
-    std::memset(a->x, 0, sizeof(double) * nnz);
-    return a;
-  };
-  auto check = [&](cholmod_factor* f, const char* what) {
-    if (!f || m.c.status < CHOLMOD_OK)
-      throw_internal(std::string("CHOLMOD: ") + what + " failed (status " + std::to_string(m.c.status) + ")");
-  };
-  const int analysis_threads = blas_threads_ > 0 ? blas_threads_ : 1;
-
-  // 1. Fill-reducing ordering (and its supernodes) on the upper triangle as given.
-  cholmod_sparse* upper = allocate(1);
-  auto* cp = static_cast<SuiteSparse_long*>(upper->p);
-  auto* ri = static_cast<SuiteSparse_long*>(upper->i);
+  auto* cp = static_cast<SuiteSparse_long*>(m.A->p);
+  auto* ri = static_cast<SuiteSparse_long*>(m.A->i);
   for (Index j = 0; j <= p.n; ++j) cp[j] = static_cast<SuiteSparse_long>(p.col_ptr[j]);
   for (Index k = 0; k < p.nnz(); ++k) ri[k] = static_cast<SuiteSparse_long>(p.row_idx[k]);
-  cholmod_factor* L0 = with_cholmod_threads(analysis_threads, [&] { return cholmod_l_analyze(upper, &m.c); });
-  if (!L0 || m.c.status < CHOLMOD_OK) cholmod_l_free_sparse(&upper, &m.c);
-  check(L0, "symbolic analysis");
+  std::memset(m.A->x, 0, sizeof(double) * static_cast<size_t>(p.nnz()));
+  m.L = with_cholmod_threads(blas_threads_ > 0 ? blas_threads_ : 1, [&] { return cholmod_l_analyze(m.A, &m.c); });
+  if (!m.L || m.c.status < CHOLMOD_OK)
+    throw_internal("CHOLMOD: symbolic analysis failed (status " + std::to_string(m.c.status) + ")");
   m.flops = m.c.fl;
-  m.perm.resize(n);
-  const auto* P = static_cast<const SuiteSparse_long*>(L0->Perm);
-  for (size_t k = 0; k < n; ++k) m.perm[k] = P ? P[k] : static_cast<SuiteSparse_long>(k);
-  cholmod_l_free_factor(&L0, &m.c);
-  cholmod_l_free_sparse(&upper, &m.c);
+}
 
-  // 2. The pattern of P A P^T, lower triangle, rows sorted in each column, and to_permuted. Two stable
-  //    counting passes: the entries ordered by their permuted row, then dealt out to their permuted columns.
+void CholmodSolver::switch_to_permuted() {
+  Impl& m = *impl_;
+  const auto n = static_cast<size_t>(m.n);
+  const auto* cp = static_cast<const SuiteSparse_long*>(m.A->p);
+  const auto* ri = static_cast<const SuiteSparse_long*>(m.A->i);
+  const auto nnz = static_cast<size_t>(cp[n]);
+  m.perm.resize(n);
+  const auto* P = static_cast<const SuiteSparse_long*>(m.L->Perm);
+  for (size_t k = 0; k < n; ++k) m.perm[k] = P ? P[k] : static_cast<SuiteSparse_long>(k);
+  // The factor is refactorized right after the switch: free it before the temporary arrays below, so that
+  // a switch after earlier numeric factorizations does not raise the peak memory.
+  cholmod_l_free_factor(&m.L, &m.c);
   std::vector<SuiteSparse_long> inv(n);
   for (size_t k = 0; k < n; ++k) inv[static_cast<size_t>(m.perm[k])] = static_cast<SuiteSparse_long>(k);
-  std::vector<SuiteSparse_long> row_of(nnz), col_of(nnz);
-  for (Index j = 0; j < p.n; ++j)
-    for (Index k = p.col_ptr[j]; k < p.col_ptr[j + 1]; ++k) {
-      const SuiteSparse_long a = inv[static_cast<size_t>(p.row_idx[k])], b = inv[static_cast<size_t>(j)];
-      row_of[static_cast<size_t>(k)] = std::max(a, b);
-      col_of[static_cast<size_t>(k)] = std::min(a, b);
-    }
-  std::vector<SuiteSparse_long> start(n + 1, 0);
-  for (size_t k = 0; k < nnz; ++k) ++start[static_cast<size_t>(row_of[k]) + 1];
-  for (size_t r = 0; r < n; ++r) start[r + 1] += start[r];
-  std::vector<Index> by_row(nnz);
-  for (size_t k = 0; k < nnz; ++k)
-    by_row[static_cast<size_t>(start[static_cast<size_t>(row_of[k])]++)] = static_cast<Index>(k);
-  m.A = allocate(-1);
-  auto* bp = static_cast<SuiteSparse_long*>(m.A->p);
-  auto* bi = static_cast<SuiteSparse_long*>(m.A->i);
-  std::fill(bp, bp + n + 1, 0);
-  for (size_t k = 0; k < nnz; ++k) ++bp[col_of[k] + 1];
-  for (size_t c = 0; c < n; ++c) bp[c + 1] += bp[c];
-  std::copy(bp, bp + n, start.begin());
-  m.to_permuted.assign(nnz, 0);
-  for (const Index k : by_row) {
-    const auto ku = static_cast<size_t>(k);
-    const SuiteSparse_long slot = start[static_cast<size_t>(col_of[ku])]++;
-    if (slot > bp[col_of[ku]] && bi[slot - 1] == row_of[ku])
-      throw_internal("CHOLMOD: duplicate entry in the sparsity pattern");
-    bi[slot] = row_of[ku];
-    m.to_permuted[ku] = static_cast<Index>(slot);
+
+  // The pattern of P A P^T, lower triangle, rows sorted in each column, and to_permuted: two stable counting
+  // passes, the entries ordered by their permuted row, then dealt out to their permuted columns.
+  cholmod_sparse* B = cholmod_l_allocate_sparse(n, n, nnz, /*sorted*/ 1, /*packed*/ 1, /*stype*/ -1, CHOLMOD_REAL,
+                                                &m.c);
+  if (!B) throw_internal("CHOLMOD: cannot allocate the permuted " + std::to_string(n) + " x " + std::to_string(n) + " matrix");
+  auto* bp = static_cast<SuiteSparse_long*>(B->p);
+  auto* bi = static_cast<SuiteSparse_long*>(B->i);
+  std::memset(B->x, 0, sizeof(double) * nnz);
+  {
+    // Entries in order of their permuted row: the caller's index k and the permuted column.
+    std::vector<Index> by_row(nnz);
+    std::vector<SuiteSparse_long> by_row_col(nnz);
+    std::vector<SuiteSparse_long> start(n + 1, 0);
+    std::fill(bp, bp + n + 1, 0);
+    for (size_t j = 0; j < n; ++j)
+      for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
+        const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
+        ++start[static_cast<size_t>(std::max(a, b)) + 1];
+        ++bp[std::min(a, b) + 1];
+      }
+    for (size_t r = 0; r < n; ++r) start[r + 1] += start[r];
+    for (size_t c = 0; c < n; ++c) bp[c + 1] += bp[c];
+    const std::vector<SuiteSparse_long> row_begin(start);  // entries of permuted row r: [row_begin[r], row_begin[r + 1])
+    for (size_t j = 0; j < n; ++j)
+      for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
+        const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
+        const auto pos = static_cast<size_t>(start[static_cast<size_t>(std::max(a, b))]++);
+        by_row[pos] = static_cast<Index>(k);
+        by_row_col[pos] = std::min(a, b);
+      }
+    // Dealt out by increasing row, each column receives its rows in order.
+    std::copy(bp, bp + n, start.begin());
+    m.to_permuted.assign(nnz, 0);
+    for (size_t r = 0; r < n; ++r)
+      for (SuiteSparse_long pos = row_begin[r]; pos < row_begin[r + 1]; ++pos) {
+        const SuiteSparse_long c = by_row_col[static_cast<size_t>(pos)];
+        const SuiteSparse_long slot = start[static_cast<size_t>(c)]++;
+        if (slot > bp[c] && bi[slot - 1] == static_cast<SuiteSparse_long>(r)) {
+          cholmod_l_free_sparse(&B, &m.c);
+          throw_internal("CHOLMOD: duplicate entry in the sparsity pattern");
+        }
+        bi[slot] = static_cast<SuiteSparse_long>(r);
+        m.to_permuted[static_cast<size_t>(by_row[static_cast<size_t>(pos)])] = static_cast<Index>(slot);
+      }
   }
 
-  // 3. Supernodal analysis of the permuted matrix in its natural order. P includes CHOLMOD's postorder of
-  //    the elimination tree, so this finds the same tree and supernodes (the same factor nonzeros).
+  // Supernodal analysis of P A P^T in its natural order. P includes CHOLMOD's postorder of the
+  // elimination tree, so this finds the same tree, supernodes and factor nonzeros.
+  cholmod_l_free_sparse(&m.A, &m.c);
+  m.A = B;
   const int nmethods = m.c.nmethods, ord0 = m.c.method[0].ordering, postorder = m.c.postorder;
   m.c.nmethods = 1;
   m.c.method[0].ordering = CHOLMOD_NATURAL;
   m.c.postorder = 0;
-  m.L = with_cholmod_threads(analysis_threads, [&] { return cholmod_l_analyze(m.A, &m.c); });
+  m.L = with_cholmod_threads(blas_threads_ > 0 ? blas_threads_ : 1, [&] { return cholmod_l_analyze(m.A, &m.c); });
   m.c.nmethods = nmethods;
   m.c.method[0].ordering = ord0;
   m.c.postorder = postorder;
-  check(m.L, "symbolic analysis of the permuted matrix");
+  if (!m.L || m.c.status < CHOLMOD_OK)
+    throw_internal("CHOLMOD: symbolic analysis of the permuted matrix failed (status " + std::to_string(m.c.status) + ")");
   if (m.L->ordering != CHOLMOD_NATURAL)
     throw_internal("CHOLMOD: the analysis of the permuted matrix did not keep its natural ordering");
+  m.permuted = true;
 }
 
 int CholmodSolver::threads() const {
@@ -221,11 +242,19 @@ bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
   if (!m.L) throw_internal("CholmodSolver::factorize called before analyze");
   if (static_cast<Index>(values.size()) != static_cast<Index>(m.A->nzmax))
     throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
+  if (prepermute_ && !m.permuted) {
+    m.factor_ok = false;
+    switch_to_permuted();
+  }
   auto* ax = static_cast<double*>(m.A->x);
-  const auto nnz = static_cast<std::ptrdiff_t>(values.size());
-  const Index* slot = m.to_permuted.data();
+  if (m.permuted) {
+    const auto nnz = static_cast<std::ptrdiff_t>(values.size());
+    const Index* slot = m.to_permuted.data();
 #pragma omp parallel for schedule(static) if (nnz > 200000 && !omp_in_parallel())
-  for (std::ptrdiff_t k = 0; k < nnz; ++k) ax[slot[k]] = values[static_cast<size_t>(k)];
+    for (std::ptrdiff_t k = 0; k < nnz; ++k) ax[slot[k]] = values[static_cast<size_t>(k)];
+  } else {
+    std::memcpy(ax, values.data(), sizeof(double) * values.size());
+  }
   double beta[2] = {shift, 0.0};
   const int ok =
       with_cholmod_threads(threads(), [&] { return cholmod_l_factorize_p(m.A, beta, nullptr, 0, m.L, &m.c); });
@@ -239,21 +268,28 @@ void CholmodSolver::solve(const VecX& b, VecX& x) const {
   Impl& m = *impl_;
   if (!m.factor_ok) throw_internal("CholmodSolver::solve called without a valid factorization");
   if (b.size() != m.n) throw_internal("CholmodSolver::solve: right-hand side has the wrong size");
-  VecX pb(m.n);
-  for (Index k = 0; k < m.n; ++k) pb[k] = b[static_cast<Index>(m.perm[static_cast<size_t>(k)])];
+  VecX pb;
+  if (m.permuted) {
+    pb.resize(m.n);
+    for (Index k = 0; k < m.n; ++k) pb[k] = b[static_cast<Index>(m.perm[static_cast<size_t>(k)])];
+  }
   cholmod_dense B{};
   B.nrow = static_cast<size_t>(m.n);
   B.ncol = 1;
   B.nzmax = static_cast<size_t>(m.n);
   B.d = static_cast<size_t>(m.n);
-  B.x = pb.data();
+  B.x = m.permuted ? pb.data() : const_cast<double*>(b.data());
   B.xtype = CHOLMOD_REAL;
   B.dtype = CHOLMOD_DOUBLE;
   cholmod_dense* X = with_cholmod_threads(threads(), [&] { return cholmod_l_solve(CHOLMOD_A, m.L, &B, &m.c); });
   if (!X) throw_internal("CHOLMOD: solve failed");
-  x.resize(m.n);
   const auto* px = static_cast<const double*>(X->x);
-  for (Index k = 0; k < m.n; ++k) x[static_cast<Index>(m.perm[static_cast<size_t>(k)])] = px[k];
+  if (m.permuted) {
+    x.resize(m.n);
+    for (Index k = 0; k < m.n; ++k) x[static_cast<Index>(m.perm[static_cast<size_t>(k)])] = px[k];
+  } else {
+    x = Eigen::Map<const VecX>(px, m.n);
+  }
   cholmod_l_free_dense(&X, &m.c);
 }
 

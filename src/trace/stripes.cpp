@@ -183,6 +183,7 @@ StripeField solve_stripes(const StripeMesh& m, const StripeOptions& o) {
   // A + eps M, eps tiny against lambda^2 (the eigenvalues of a well-resolved pattern are O(lambda^2) and
   // smaller); raised if round-off makes the factorization fail.
   solve::CholmodSolver chol(o.ordering);
+  chol.set_prepermute(false);  // one factorization, then many solves: the pre-permuted copy would not pay
   chol.analyze(sys.pattern);
   std::vector<double> shifted;
   double eps = 1e-8 * f.lambda * f.lambda;

@@ -102,9 +102,10 @@ TEST_CASE("CHOLMOD's automatic thread choice keeps a small factorization on one 
 }
 
 TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under every ordering", "[solve][unit]") {
-  // The factorization runs on a pre-permuted copy of the matrix (cholmod.cpp): every value must reach
-  // its permuted slot and the solution must come back in the caller's order. Distinct edge weights and
-  // diagonal entries make any misplaced value show in the residual.
+  // By default the solver hands CHOLMOD a pre-permuted copy of the matrix (cholmod.cpp): every value must
+  // reach its permuted slot and the solution must come back in the caller's order. Distinct edge weights
+  // and diagonal entries make any misplaced value show in the residual, and the plain path (CHOLMOD's own
+  // permutation) must give the same solution.
   SparsityPattern pat;
   std::vector<double> val;
   const int m = 40;
@@ -125,14 +126,25 @@ TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under ever
   for (Index i = 0; i < pat.n; ++i) b[i] = std::cos(0.11 * static_cast<double>(i * i)) + 0.2;
   for (auto ord : {CholmodSolver::Ordering::Auto, CholmodSolver::Ordering::Amd, CholmodSolver::Ordering::Metis,
                    CholmodSolver::Ordering::Nesdis}) {
-    CholmodSolver s(ord);
-    s.analyze(pat);
-    for (double shift : {0.0, 0.3}) {
-      INFO("ordering " << s.ordering_name() << ", shift " << shift);
-      REQUIRE(s.factorize(val, shift));
-      VecX x;
-      s.solve(b, x);
-      CHECK((apply(pat, val, shift, x) - b).norm() <= 1e-11 * b.norm());
+    CholmodSolver plain(ord), pre(ord);
+    plain.set_prepermute(false);
+    plain.analyze(pat);
+    pre.analyze(pat);
+    REQUIRE(pre.factor_nnz() == plain.factor_nnz());
+    for (double shift : {0.0, 0.3, 1.0}) {
+      INFO("ordering " << pre.ordering_name() << ", shift " << shift);
+      REQUIRE(plain.factorize(val, shift));
+      REQUIRE(pre.factorize(val, shift));
+      CHECK(pre.factor_nnz() == plain.factor_nnz());
+      VecX x_plain, x_pre;
+      plain.solve(b, x_plain);
+      pre.solve(b, x_pre);
+      CHECK((apply(pat, val, shift, x_plain) - b).norm() <= 1e-11 * b.norm());
+      CHECK((apply(pat, val, shift, x_pre) - b).norm() <= 1e-11 * b.norm());
+      CHECK((x_pre - x_plain).norm() <= 1e-14 * x_plain.norm());  // the same factor, to round-off
     }
+    CHECK_FALSE(pre.factorize(val, -9.0));  // indefinite, on the pre-permuted path too
+    CHECK_FALSE(pre.factorized());
+    REQUIRE(pre.factorize(val, 0.3));
   }
 }

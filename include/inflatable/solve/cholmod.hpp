@@ -37,12 +37,20 @@ class CholmodSolver {
   // a parallel region, CHOLMOD always runs serialised.
   void set_blas_threads(int n) { blas_threads_ = n; }
   static constexpr double kParallelFlops = 1e10;
+  // Pre-permuted input (default on): at the first factorization after analyze(), the solver switches to
+  // handing CHOLMOD P A P^T, which saves CHOLMOD's transposed, permuted copy of the matrix on every
+  // factorization at the price of one pass over the pattern and a second symbolic analysis (cholmod.cpp).
+  // Results are the same to the last bit. Worth it from about three factorizations on one pattern (a Newton
+  // solve); a one-off factorization with many solves (the stripe pattern) turns it off.
+  void set_prepermute(bool on) { prepermute_ = on; }
   int threads() const;  // the thread request of the next call (0 = one per core)
 
  private:
+  void switch_to_permuted();
   struct Impl;
   std::unique_ptr<Impl> impl_;
   int blas_threads_ = 0;
+  bool prepermute_ = true;
 };
 
 }  // namespace inflatable::solve
