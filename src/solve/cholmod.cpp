@@ -158,8 +158,7 @@ void CholmodSolver::switch_to_permuted() {
   m.perm.resize(n);
   const auto* P = static_cast<const SuiteSparse_long*>(m.L->Perm);
   for (size_t k = 0; k < n; ++k) m.perm[k] = P ? P[k] : static_cast<SuiteSparse_long>(k);
-  // The factor is refactorized right after the switch: free it before the temporary arrays below, so that
-  // a switch after earlier numeric factorizations does not raise the peak memory.
+  // The symbolic factor of the caller's ordering is not needed any more; free it before the temporaries.
   cholmod_l_free_factor(&m.L, &m.c);
   std::vector<SuiteSparse_long> inv(n);
   for (size_t k = 0; k < n; ++k) inv[static_cast<size_t>(m.perm[k])] = static_cast<SuiteSparse_long>(k);
@@ -168,7 +167,9 @@ void CholmodSolver::switch_to_permuted() {
   // passes, the entries ordered by their permuted row, then dealt out to their permuted columns.
   cholmod_sparse* B = cholmod_l_allocate_sparse(n, n, nnz, /*sorted*/ 1, /*packed*/ 1, /*stype*/ -1, CHOLMOD_REAL,
                                                 &m.c);
-  if (!B) throw_internal("CHOLMOD: cannot allocate the permuted " + std::to_string(n) + " x " + std::to_string(n) + " matrix");
+  if (!B)
+    throw_internal("CHOLMOD: cannot allocate the permuted " + std::to_string(n) + " x " + std::to_string(n) +
+                   " matrix");
   auto* bp = static_cast<SuiteSparse_long*>(B->p);
   auto* bi = static_cast<SuiteSparse_long*>(B->i);
   std::memset(B->x, 0, sizeof(double) * nnz);
@@ -186,7 +187,7 @@ void CholmodSolver::switch_to_permuted() {
       }
     for (size_t r = 0; r < n; ++r) start[r + 1] += start[r];
     for (size_t c = 0; c < n; ++c) bp[c + 1] += bp[c];
-    const std::vector<SuiteSparse_long> row_begin(start);  // entries of permuted row r: [row_begin[r], row_begin[r + 1])
+    const std::vector<SuiteSparse_long> row_begin(start);  // permuted row r: [row_begin[r], row_begin[r + 1])
     for (size_t j = 0; j < n; ++j)
       for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
         const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
@@ -223,7 +224,8 @@ void CholmodSolver::switch_to_permuted() {
   m.c.method[0].ordering = ord0;
   m.c.postorder = postorder;
   if (!m.L || m.c.status < CHOLMOD_OK)
-    throw_internal("CHOLMOD: symbolic analysis of the permuted matrix failed (status " + std::to_string(m.c.status) + ")");
+    throw_internal("CHOLMOD: symbolic analysis of the permuted matrix failed (status " +
+                   std::to_string(m.c.status) + ")");
   if (m.L->ordering != CHOLMOD_NATURAL)
     throw_internal("CHOLMOD: the analysis of the permuted matrix did not keep its natural ordering");
   m.permuted = true;
