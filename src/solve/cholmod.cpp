@@ -64,7 +64,7 @@ struct CholmodSolver::Impl {
   // set_prepermute(false)) the solver switches to P A P^T as its lower triangle, analysed in its natural
   // order, which CHOLMOD factorizes as it stands; the factor is the same to the last bit. Measured per
   // factorization: forward design (33 000 DoF) 71 -> 66 ms; 410 000 DoF 1.97 -> 1.61 s and 2.35 -> 2.00 s
-  // (two threads), 26 MiB less peak memory (1187 -> 1161 MiB in bench-simulate). The switch costs one pass
+  // (two threads), less peak memory (1187 -> 1148 MiB in bench-simulate). The switch costs one pass
   // over the pattern and a second symbolic analysis without ordering, 1.0 s at 410 000 DoF (METIS: 2.9 s).
   cholmod_sparse* A = nullptr;
   cholmod_factor* L = nullptr;
