@@ -76,6 +76,12 @@ struct CholmodSolver::Impl {
   Index n = 0;
   double flops = 0;  // floating-point operations of one numeric factorization (symbolic analysis)
 
+  // Symbolic analysis of A on the requested threads (automatic = 0: one, since the flop count that decides is
+  // only known afterwards).
+  cholmod_factor* analyze(int threads) {
+    return with_cholmod_threads(threads > 0 ? threads : 1, [&] { return cholmod_l_analyze(A, &c); });
+  }
+
   explicit Impl(Ordering o) : ordering(o) {
     cholmod_l_start(&c);
     c.supernodal = CHOLMOD_SUPERNODAL;
@@ -143,7 +149,7 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   for (Index j = 0; j <= p.n; ++j) cp[j] = static_cast<SuiteSparse_long>(p.col_ptr[j]);
   for (Index k = 0; k < p.nnz(); ++k) ri[k] = static_cast<SuiteSparse_long>(p.row_idx[k]);
   std::memset(m.A->x, 0, sizeof(double) * static_cast<size_t>(p.nnz()));
-  m.L = with_cholmod_threads(blas_threads_ > 0 ? blas_threads_ : 1, [&] { return cholmod_l_analyze(m.A, &m.c); });
+  m.L = m.analyze(blas_threads_);
   if (!m.L || m.c.status < CHOLMOD_OK)
     throw_internal("CHOLMOD: symbolic analysis failed (status " + std::to_string(m.c.status) + ")");
   m.flops = m.c.fl;
@@ -219,7 +225,7 @@ void CholmodSolver::switch_to_permuted() {
   m.c.nmethods = 1;
   m.c.method[0].ordering = CHOLMOD_NATURAL;
   m.c.postorder = 0;
-  m.L = with_cholmod_threads(blas_threads_ > 0 ? blas_threads_ : 1, [&] { return cholmod_l_analyze(m.A, &m.c); });
+  m.L = m.analyze(blas_threads_);
   m.c.nmethods = nmethods;
   m.c.method[0].ordering = ord0;
   m.c.postorder = postorder;
