@@ -46,6 +46,7 @@ Json newton_json(const solve::NewtonReport& r) {
           {"backtracks", r.backtracks},
           {"gradient_descent_steps", r.gd_steps},
           {"factor_nnz", r.factor_nnz},
+          {"factor_split_separator", r.split_separator},
           {"timings_s",
            {{"energy", r.t_energy},
             {"gradient", r.t_gradient},

@@ -232,7 +232,8 @@ int run(const SimulateArgs& a) {
                  {"backtracks", r.report.backtracks},
                  {"gradient_descent_steps", r.report.gd_steps},
                  {"last_tau", r.report.last_tau},
-                 {"factor_nnz", r.report.factor_nnz}};
+                 {"factor_nnz", r.report.factor_nnz},
+                 {"factor_split_separator", r.report.split_separator}};
   {
     Json h = {{"energy", Json::array()}, {"grad_norm", Json::array()}, {"tau", Json::array()}, {"alpha", Json::array()},
               {"step_max_mm", Json::array()}};

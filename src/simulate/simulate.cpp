@@ -42,7 +42,7 @@ const Json& default_config() {
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
     "multilevel": { "max_levels": 3, "min_dof": 30000, "min_edges_per_channel": 3.0, "area_factor": 4.0, "coarse_grad_tol": 1e-6 },
-    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive", "blas_threads": 0 }
+    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive", "blas_threads": 0, "split_factorization": true }
   })");
   return d;
 }
@@ -81,6 +81,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/projection", T::String, 0, 0, false, {"adaptive", "always", "off"}, "per-element PSD projection of the membrane and bending Hessians: adaptive = projected until 15 positive-definite iterations in a row, then exact (back on after 5 indefinite ones)"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS, at most one per core; 0 = automatic (one per core when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1)"},
+      {"/newton/split_factorization", T::Boolean, 0, 0, false, {}, "split the factorization in two halves of the nested-dissection tree, factorized at the same time on two cores (from 4000 unknowns, when it pays; needs blas_threads != 1 and two cores)"},
       {"/newton/max_backtracks", T::Integer, 1, 200, false, {}, "line-search halvings before the gradient-descent fallback"},
   };
   return r;
@@ -316,6 +317,7 @@ SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, 
   no.beta = cfg["newton"]["beta"].get<double>();
   no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
   no.blas_threads = cfg["newton"]["blas_threads"].get<int>();
+  no.split_factorization = cfg["newton"]["split_factorization"].get<bool>();
   {
     const std::string pr = cfg["newton"]["projection"].get<std::string>();
     no.adaptive_projection = pr == "adaptive";

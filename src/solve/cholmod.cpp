@@ -4,10 +4,20 @@
 
 #include <omp.h>
 
+#include <Eigen/Core>
 #include <algorithm>
+#include <array>
+#include <cstdint>
 #include <cstring>
+#include <limits>
 
 #include "inflatable/core/error.hpp"
+
+extern "C" {
+void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
+            const int* lda, const double* beta, double* c, const int* ldc);
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info);
+}
 
 namespace inflatable::solve {
 
@@ -54,6 +64,148 @@ auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
   omp_set_num_threads(saved);
   return result;
 }
+
+// Runs f(0) and f(1) on two threads, each with every nested OpenMP region (CHOLMOD's loops, the OpenMP BLAS)
+// serialised, as with_cholmod_threads(1) does for one call. Sequential when only one thread is available or
+// when called from inside a parallel region. f must not throw.
+template <class F>
+void run_two(F&& f) {
+  if (omp_in_parallel() || omp_get_max_threads() < 2 || omp_get_num_procs() < 2) {
+    f(0);
+    f(1);
+    return;
+  }
+  const int saved_levels = omp_get_max_active_levels();
+  omp_set_max_active_levels(1);
+#pragma omp parallel for num_threads(2) schedule(static, 1)
+  for (int h = 0; h < 2; ++h) f(h);
+  omp_set_max_active_levels(saved_levels);
+}
+
+// The settings every CHOLMOD common of this solver shares.
+void configure(cholmod_common& c) {
+  c.supernodal = CHOLMOD_SUPERNODAL;
+  c.final_ll = 0;
+  c.quick_return_if_not_posdef = 1;
+  c.print = 0;
+  c.error_handler = nullptr;
+  // Supernode amalgamation (relaxed supernodes): CHOLMOD's defaults (nrelax 4, 16, 48) are tuned for
+  // scalar problems; every node here has 3 DoF and a 3x3 block per mesh edge. Merging up to 4x larger
+  // supernodes adds a few explicit zeros but feeds the BLAS larger blocks: measured per factorization
+  // on the forward design (33 000 DoF) 89 -> 60 ms, at 410 000 DoF 2.65 -> 2.2 s (one thread) and
+  // -> 1.6-2.0 s (two BLAS threads), for 13 % more factor memory (1.05 -> 1.19 GiB peak).
+  c.nrelax[0] = 16;
+  c.nrelax[1] = 64;
+  c.nrelax[2] = 192;
+}
+
+// The split of a nested-dissection elimination tree into a separator and two halves (CholmodSolver::set_split).
+//
+// A symmetric matrix ordered by nested dissection (METIS) and postordered has an elimination tree whose top is a
+// chain of separator columns S; below it hang independent subtrees. With the columns of a group of subtrees G
+// and S last, B_G = [A_GG A_GS; A_SG A_SS] is positive definite whenever A is (A_SS - A_SG A_GG^-1 A_GS =
+// Schur(A) + (the other group's Schur contribution), both positive (semi)definite). Its factor is
+// [L_GG 0; L_SG Lb_G] with Lb_G Lb_G^T = A_SS - L_SG L_SG^T, so the separator's Schur complement of A is
+// Lb_1 Lb_1^T + Lb_2 Lb_2^T - A_SS, factorized densely. The two halves are factorized at the same time, one
+// per core, each on one thread: CHOLMOD 3 works through the supernodes one after the other, and the small
+// supernodes that make most of a sheet's tree are too small for a parallel BLAS.
+struct SplitPlan {
+  std::vector<signed char> group;  // per permuted column: 0 separator, 1 or 2 the half
+  Index ns = 0;                    // separator columns
+  double work[2] = {0, 0}, sep_work = 0, total = 0;
+  // Predicted cost in units of sparse factorization work: the larger half plus the separator's own columns
+  // (both halves factorize them), plus the dense separator update and factorization (2 ns^3 + ns^3 / 3
+  // flops in large BLAS calls on every core, several times faster per flop than the sparse supernodes).
+  double predicted() const { return std::max(work[0], work[1]) + sep_work + 0.3 * static_cast<double>(ns) * ns * ns; }
+};
+
+// Chooses the separator: the chain of columns from the root of the (column) elimination tree of P A P^T down
+// while one child holds more than `frac` of its parent's subtree, for the `frac` that minimises the predicted
+// cost. Work is counted as colcount^2 per column. `upper` lists, for every permuted column k, the rows i < k
+// of its upper triangle (CSR-like: ptr, idx).
+bool plan_split(Index n, const std::vector<SuiteSparse_long>& ptr, const std::vector<SuiteSparse_long>& idx,
+                const SuiteSparse_long* colcount, SplitPlan& best) {
+  if (n < 3 || !colcount) return false;
+  const auto nn = static_cast<size_t>(n);
+  // Liu's elimination-tree algorithm with path compression.
+  std::vector<SuiteSparse_long> parent(nn, -1), ancestor(nn, -1);
+  for (size_t k = 0; k < nn; ++k)
+    for (SuiteSparse_long q = ptr[k]; q < ptr[k + 1]; ++q) {
+      for (SuiteSparse_long i = idx[static_cast<size_t>(q)]; i != -1 && i < static_cast<SuiteSparse_long>(k);) {
+        const SuiteSparse_long next = ancestor[static_cast<size_t>(i)];
+        ancestor[static_cast<size_t>(i)] = static_cast<SuiteSparse_long>(k);
+        if (next == -1) parent[static_cast<size_t>(i)] = static_cast<SuiteSparse_long>(k);
+        i = next;
+      }
+    }
+  std::vector<double> own(nn), sub(nn);
+  for (size_t j = 0; j < nn; ++j) {
+    own[j] = static_cast<double>(colcount[j]) * static_cast<double>(colcount[j]);
+    sub[j] = own[j];
+  }
+  // Children lists (CSR), subtree work; parents follow their children.
+  std::vector<SuiteSparse_long> cptr(nn + 1, 0), cidx(nn);
+  std::vector<SuiteSparse_long> roots;
+  for (size_t j = 0; j < nn; ++j) {
+    if (parent[j] >= 0) {
+      if (parent[j] <= static_cast<SuiteSparse_long>(j)) return false;
+      sub[static_cast<size_t>(parent[j])] += sub[j];
+      ++cptr[static_cast<size_t>(parent[j]) + 1];
+    } else {
+      roots.push_back(static_cast<SuiteSparse_long>(j));
+    }
+  }
+  for (size_t j = 0; j < nn; ++j) cptr[j + 1] += cptr[j];
+  {
+    std::vector<SuiteSparse_long> next(cptr.begin(), cptr.end() - 1);
+    for (size_t j = 0; j < nn; ++j)
+      if (parent[j] >= 0) cidx[static_cast<size_t>(next[static_cast<size_t>(parent[j])]++)] = static_cast<SuiteSparse_long>(j);
+  }
+  SuiteSparse_long top = roots.front();
+  double total = 0;
+  for (SuiteSparse_long r : roots) {
+    total += sub[static_cast<size_t>(r)];
+    if (sub[static_cast<size_t>(r)] > sub[static_cast<size_t>(top)]) top = r;
+  }
+  bool found = false;
+  for (double frac : {0.5, 0.55, 0.6, 0.7, 0.8}) {
+    SplitPlan plan;
+    plan.total = total;
+    plan.group.assign(nn, -1);
+    std::vector<SuiteSparse_long> hang;
+    for (SuiteSparse_long r : roots)
+      if (r != top) hang.push_back(r);
+    for (SuiteSparse_long node = top;;) {
+      plan.group[static_cast<size_t>(node)] = 0;
+      plan.sep_work += own[static_cast<size_t>(node)];
+      ++plan.ns;
+      SuiteSparse_long big = -1;
+      for (SuiteSparse_long q = cptr[static_cast<size_t>(node)]; q < cptr[static_cast<size_t>(node) + 1]; ++q)
+        if (big < 0 || sub[static_cast<size_t>(cidx[static_cast<size_t>(q)])] > sub[static_cast<size_t>(big)]) big = cidx[static_cast<size_t>(q)];
+      const bool descend = big >= 0 && sub[static_cast<size_t>(big)] > frac * sub[static_cast<size_t>(node)] &&
+                           plan.ns < CholmodSolver::kMaxSeparator;
+      for (SuiteSparse_long q = cptr[static_cast<size_t>(node)]; q < cptr[static_cast<size_t>(node) + 1]; ++q)
+        if (!descend || cidx[static_cast<size_t>(q)] != big) hang.push_back(cidx[static_cast<size_t>(q)]);
+      if (!descend) break;
+      node = big;
+    }
+    // Hanging subtrees to the lighter half, heaviest first; then every column follows its parent.
+    std::sort(hang.begin(), hang.end(), [&](SuiteSparse_long x, SuiteSparse_long y) { return sub[static_cast<size_t>(x)] > sub[static_cast<size_t>(y)]; });
+    for (SuiteSparse_long h : hang) {
+      const int g = plan.work[0] <= plan.work[1] ? 0 : 1;
+      plan.work[g] += sub[static_cast<size_t>(h)];
+      plan.group[static_cast<size_t>(h)] = static_cast<signed char>(g + 1);
+    }
+    for (size_t j = nn; j-- > 0;)
+      if (plan.group[j] < 0) plan.group[j] = plan.group[static_cast<size_t>(parent[j])];
+    if (!(plan.work[0] > 0 && plan.work[1] > 0)) continue;
+    if (!found || plan.predicted() < best.predicted()) {
+      best = std::move(plan);
+      found = true;
+    }
+  }
+  return found && best.predicted() < 0.8 * best.total;
+}
 }  // namespace
 
 struct CholmodSolver::Impl {
@@ -76,6 +228,25 @@ struct CholmodSolver::Impl {
   Index n = 0;
   double flops = 0;  // floating-point operations of one numeric factorization (symbolic analysis)
 
+  // Split factorization (CholmodSolver::set_split, plan_split): two halves factorized at the same time and
+  // the dense factor M of the separator's Schur complement.
+  struct Half {
+    cholmod_common c{};
+    bool started = false;
+    cholmod_sparse* A = nullptr;           // lower triangle: own columns, then the separator
+    cholmod_factor* L = nullptr;           // its natural-order supernodal factor
+    std::vector<std::int32_t> slot;        // caller's value k -> slot in A->x, or -1
+    std::vector<SuiteSparse_long> cols;    // permuted column of each own column
+    std::vector<double> Lb;                // ns x ns, lower: the separator block of L
+    bool ok = false;
+  };
+  bool split = false;
+  std::array<Half, 2> half;
+  Index ns = 0;
+  std::vector<SuiteSparse_long> sep_cols;          // permuted columns of the separator
+  std::vector<std::pair<Index, Index>> sep_values;  // caller's value k -> position in M (lower, column-major)
+  std::vector<double> M;
+
   // Symbolic analysis of A on the requested threads (automatic = 0: one, since the flop count that decides is
   // only known afterwards).
   cholmod_factor* analyze(int threads) {
@@ -84,19 +255,7 @@ struct CholmodSolver::Impl {
 
   explicit Impl(Ordering o) : ordering(o) {
     cholmod_l_start(&c);
-    c.supernodal = CHOLMOD_SUPERNODAL;
-    c.final_ll = 0;
-    c.quick_return_if_not_posdef = 1;
-    c.print = 0;
-    c.error_handler = nullptr;
-    // Supernode amalgamation (relaxed supernodes): CHOLMOD's defaults (nrelax 4, 16, 48) are tuned for
-    // scalar problems; every node here has 3 DoF and a 3x3 block per mesh edge. Merging up to 4x larger
-    // supernodes adds a few explicit zeros but feeds the BLAS larger blocks: measured per factorization
-    // on the forward design (33 000 DoF) 89 -> 60 ms, at 410 000 DoF 2.65 -> 2.2 s (one thread) and
-    // -> 1.6-2.0 s (two BLAS threads), for 13 % more factor memory (1.05 -> 1.19 GiB peak).
-    c.nrelax[0] = 16;
-    c.nrelax[1] = 64;
-    c.nrelax[2] = 192;
+    configure(c);
     switch (ordering) {
       case Ordering::Auto:
         break;
@@ -117,17 +276,35 @@ struct CholmodSolver::Impl {
         break;
     }
   }
+  void free_split() {
+    for (Half& h : half) {
+      if (h.L) cholmod_l_free_factor(&h.L, &h.c);
+      if (h.A) cholmod_l_free_sparse(&h.A, &h.c);
+      if (h.started) cholmod_l_finish(&h.c);
+      h = Half{};
+    }
+    split = false;
+    ns = 0;
+    sep_cols.clear();
+    sep_values.clear();
+    M.clear();
+  }
   ~Impl() {
+    free_split();
     if (L) cholmod_l_free_factor(&L, &c);
     if (A) cholmod_l_free_sparse(&A, &c);
     cholmod_l_finish(&c);
   }
+  void build_split(const SplitPlan& plan, const std::vector<SuiteSparse_long>& inv);
+  bool factorize_split(const std::vector<double>& values, double shift);
+  void solve_split(const VecX& pb, VecX& xp);
+  Index nvalues = 0;  // entries of the caller's pattern
 };
 
 CholmodSolver::CholmodSolver(Ordering ordering) : impl_(std::make_unique<Impl>(ordering)) {}
 CholmodSolver::~CholmodSolver() = default;
 
-bool CholmodSolver::analyzed() const { return impl_->L != nullptr; }
+bool CholmodSolver::analyzed() const { return impl_->L != nullptr || impl_->split; }
 bool CholmodSolver::factorized() const { return impl_->factor_ok; }
 
 void CholmodSolver::analyze(const SparsityPattern& p) {
@@ -135,10 +312,12 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   if (m.L) cholmod_l_free_factor(&m.L, &m.c);
   if (m.A) cholmod_l_free_sparse(&m.A, &m.c);
   m.factor_ok = false;
+  m.free_split();
   m.permuted = false;
   m.to_permuted.clear();
   m.perm.clear();
   m.n = p.n;
+  m.nvalues = p.nnz();
   m.A = cholmod_l_allocate_sparse(static_cast<size_t>(p.n), static_cast<size_t>(p.n),
                                   static_cast<size_t>(p.nnz()), /*sorted*/ 1, /*packed*/ 1, /*stype*/ 1,
                                   CHOLMOD_REAL, &m.c);
@@ -164,10 +343,32 @@ void CholmodSolver::switch_to_permuted() {
   m.perm.resize(n);
   const auto* P = static_cast<const SuiteSparse_long*>(m.L->Perm);
   for (size_t k = 0; k < n; ++k) m.perm[k] = P ? P[k] : static_cast<SuiteSparse_long>(k);
-  // The symbolic factor of the caller's ordering is not needed any more; free it before the temporaries.
-  cholmod_l_free_factor(&m.L, &m.c);
   std::vector<SuiteSparse_long> inv(n);
   for (size_t k = 0; k < n; ++k) inv[static_cast<size_t>(m.perm[k])] = static_cast<SuiteSparse_long>(k);
+  SplitPlan plan;
+  bool split = false;
+  if (split_ && blas_threads_ != 1 && m.n >= kSplitMinDof && omp_get_num_procs() >= 2 && omp_get_max_threads() >= 2) {
+    // The upper triangle of P A P^T by columns (rows only), for the elimination tree.
+    std::vector<SuiteSparse_long> ptr(n + 1, 0), idx(nnz);
+    for (size_t j = 0; j < n; ++j)
+      for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k)
+        ++ptr[static_cast<size_t>(std::max(inv[static_cast<size_t>(ri[k])], inv[j])) + 1];
+    for (size_t j = 0; j < n; ++j) ptr[j + 1] += ptr[j];
+    std::vector<SuiteSparse_long> next(ptr.begin(), ptr.end() - 1);
+    for (size_t j = 0; j < n; ++j)
+      for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
+        const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
+        idx[static_cast<size_t>(next[static_cast<size_t>(std::max(a, b))]++)] = std::min(a, b);
+      }
+    split = plan_split(m.n, ptr, idx, static_cast<const SuiteSparse_long*>(m.L->ColCount), plan);
+  }
+  // The symbolic factor of the caller's ordering is not needed any more; free it before the temporaries.
+  cholmod_l_free_factor(&m.L, &m.c);
+  if (split) {
+    m.build_split(plan, inv);
+    m.permuted = true;
+    return;
+  }
 
   // The pattern of P A P^T, lower triangle, rows sorted in each column, and to_permuted: two stable counting
   // passes, the entries ordered by their permuted row, then dealt out to their permuted columns.
@@ -237,6 +438,212 @@ void CholmodSolver::switch_to_permuted() {
   m.permuted = true;
 }
 
+
+void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<SuiteSparse_long>& inv) {
+  const auto nn = static_cast<size_t>(n);
+  const auto* cp = static_cast<const SuiteSparse_long*>(A->p);
+  const auto* ri = static_cast<const SuiteSparse_long*>(A->i);
+  const auto nnz = static_cast<size_t>(cp[nn]);
+  // Local numbering: a half's own columns in permuted order, then the separator (its columns in permuted order).
+  std::vector<SuiteSparse_long> loc(nn);
+  ns = plan.ns;
+  sep_cols.clear();
+  for (size_t j = 0; j < nn; ++j) {
+    const int g = plan.group[j];
+    std::vector<SuiteSparse_long>& cols = g == 0 ? sep_cols : half[static_cast<size_t>(g - 1)].cols;
+    loc[j] = static_cast<SuiteSparse_long>(cols.size());
+    cols.push_back(static_cast<SuiteSparse_long>(j));
+  }
+  if (static_cast<Index>(sep_cols.size()) != ns) throw_internal("CHOLMOD split: separator size mismatch");
+  struct Entry {
+    std::int32_t row, col;  // local, row >= col
+    Index k;                // the caller's value
+  };
+  sep_values.clear();
+  for (size_t h = 0; h < 2; ++h) {
+    Half& hf = half[h];
+    const size_t m = hf.cols.size() + static_cast<size_t>(ns);
+    if (m >= static_cast<size_t>(std::numeric_limits<std::int32_t>::max()) ||
+        nnz >= static_cast<size_t>(std::numeric_limits<std::int32_t>::max()))
+      throw_internal("CHOLMOD split: matrix too large for 32-bit local indices");
+    // This half's entries: both ends in its own columns or the separator (the halves never meet).
+    std::vector<Entry> e;
+    for (size_t j = 0; j < nn; ++j)
+      for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
+        const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
+        const int ga = plan.group[static_cast<size_t>(a)], gb = plan.group[static_cast<size_t>(b)];
+        if (ga != 0 && gb != 0 && ga != gb) throw_internal("CHOLMOD split: an entry couples the two halves");
+        if ((ga != 0 && ga != static_cast<int>(h) + 1) || (gb != 0 && gb != static_cast<int>(h) + 1)) continue;
+        const auto own = static_cast<SuiteSparse_long>(hf.cols.size());
+        const SuiteSparse_long la = loc[static_cast<size_t>(a)] + (ga == 0 ? own : 0);
+        const SuiteSparse_long lb = loc[static_cast<size_t>(b)] + (gb == 0 ? own : 0);
+        e.push_back({static_cast<std::int32_t>(std::max(la, lb)), static_cast<std::int32_t>(std::min(la, lb)),
+                     static_cast<Index>(k)});
+        if (h == 0 && ga == 0 && gb == 0) {
+          const SuiteSparse_long i = std::max(loc[static_cast<size_t>(a)], loc[static_cast<size_t>(b)]);
+          const SuiteSparse_long jj = std::min(loc[static_cast<size_t>(a)], loc[static_cast<size_t>(b)]);
+          sep_values.emplace_back(static_cast<Index>(k), static_cast<Index>(i + ns * jj));
+        }
+      }
+    cholmod_l_start(&hf.c);
+    hf.started = true;
+    configure(hf.c);
+    hf.c.nmethods = 1;
+    hf.c.method[0].ordering = CHOLMOD_NATURAL;
+    hf.c.postorder = 0;
+    hf.A = cholmod_l_allocate_sparse(m, m, e.size(), /*sorted*/ 1, /*packed*/ 1, /*stype*/ -1, CHOLMOD_REAL, &hf.c);
+    if (!hf.A) throw_internal("CHOLMOD split: cannot allocate a half of " + std::to_string(m) + " columns");
+    auto* bp = static_cast<SuiteSparse_long*>(hf.A->p);
+    auto* bi = static_cast<SuiteSparse_long*>(hf.A->i);
+    std::memset(hf.A->x, 0, sizeof(double) * e.size());
+    // Entries ordered by row (counting sort), then dealt out to their columns: rows come out sorted.
+    std::vector<SuiteSparse_long> row_start(m + 1, 0);
+    std::fill(bp, bp + m + 1, 0);
+    for (const Entry& t : e) {
+      ++row_start[static_cast<size_t>(t.row) + 1];
+      ++bp[t.col + 1];
+    }
+    for (size_t r = 0; r < m; ++r) {
+      row_start[r + 1] += row_start[r];
+      bp[r + 1] += bp[r];
+    }
+    std::vector<std::int32_t> by_row(e.size());
+    {
+      std::vector<SuiteSparse_long> next(row_start.begin(), row_start.end() - 1);
+      for (size_t q = 0; q < e.size(); ++q)
+        by_row[static_cast<size_t>(next[static_cast<size_t>(e[q].row)]++)] = static_cast<std::int32_t>(q);
+    }
+    std::vector<SuiteSparse_long> next(bp, bp + m);
+    hf.slot.assign(static_cast<size_t>(nnz), -1);  // 32 bits: slots < m entries
+    for (const std::int32_t q : by_row) {
+      const Entry& t = e[static_cast<size_t>(q)];
+      const SuiteSparse_long sl = next[static_cast<size_t>(t.col)]++;
+      if (sl > bp[t.col] && bi[sl - 1] == t.row) throw_internal("CHOLMOD: duplicate entry in the sparsity pattern");
+      bi[sl] = t.row;
+      hf.slot[static_cast<size_t>(t.k)] = static_cast<std::int32_t>(sl);
+    }
+    std::vector<Entry>().swap(e);
+  }
+  // The caller's pattern is not needed any more (factorize fills the halves).
+  cholmod_l_free_sparse(&A, &c);
+  run_two([&](int h) {
+    Half& hf = half[static_cast<size_t>(h)];
+    hf.L = cholmod_l_analyze(hf.A, &hf.c);
+  });
+  for (Half& hf : half) {
+    if (!hf.L || hf.c.status < CHOLMOD_OK || !hf.L->is_super)
+      throw_internal("CHOLMOD split: symbolic analysis of a half failed (status " + std::to_string(hf.c.status) + ")");
+    if (hf.L->ordering != CHOLMOD_NATURAL)
+      throw_internal("CHOLMOD split: the analysis of a half did not keep its natural ordering");
+    hf.Lb.assign(static_cast<size_t>(ns * ns), 0.0);
+  }
+  M.assign(static_cast<size_t>(ns * ns), 0.0);
+  split = true;
+}
+
+namespace {
+// The last ns columns of a supernodal factor (its separator block) as a dense lower-triangular ns x ns matrix.
+void separator_block(const cholmod_factor* L, Index ns, std::vector<double>& out) {
+  const auto n = static_cast<SuiteSparse_long>(L->n), s0 = n - static_cast<SuiteSparse_long>(ns);
+  const auto* super = static_cast<const SuiteSparse_long*>(L->super);
+  const auto* pi = static_cast<const SuiteSparse_long*>(L->pi);
+  const auto* px = static_cast<const SuiteSparse_long*>(L->px);
+  const auto* Ls = static_cast<const SuiteSparse_long*>(L->s);
+  const auto* Lx = static_cast<const double*>(L->x);
+  std::fill(out.begin(), out.end(), 0.0);
+  for (size_t sn = L->nsuper; sn-- > 0;) {
+    const SuiteSparse_long k1 = super[sn], k2 = super[sn + 1];
+    if (k2 <= s0) break;
+    const SuiteSparse_long nsrow = pi[sn + 1] - pi[sn];
+    for (SuiteSparse_long k = std::max(k1, s0); k < k2; ++k)
+      for (SuiteSparse_long r = k - k1; r < nsrow; ++r) {
+        const SuiteSparse_long row = Ls[pi[sn] + r];
+        out[static_cast<size_t>((row - s0) + static_cast<SuiteSparse_long>(ns) * (k - s0))] = Lx[px[sn] + r + nsrow * (k - k1)];
+      }
+  }
+}
+}  // namespace
+
+bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift) {
+  double beta[2] = {shift, 0.0};
+  run_two([&](int h) {
+    Half& hf = half[static_cast<size_t>(h)];
+    auto* ax = static_cast<double*>(hf.A->x);
+    const Index nv = static_cast<Index>(values.size());
+    const std::int32_t* slot = hf.slot.data();
+    for (Index k = 0; k < nv; ++k)
+      if (slot[k] >= 0) ax[slot[k]] = values[static_cast<size_t>(k)];
+    const int ok = cholmod_l_factorize_p(hf.A, beta, nullptr, 0, hf.L, &hf.c);
+    hf.ok = ok && hf.c.status == CHOLMOD_OK && hf.L->minor == hf.L->n;
+    if (hf.ok && ns > 0) separator_block(hf.L, ns, hf.Lb);
+  });
+  for (const Half& hf : half)
+    if (!hf.ok && hf.c.status != CHOLMOD_NOT_POSDEF && hf.c.status < CHOLMOD_OK)
+      throw_internal("CHOLMOD: numeric factorization of a half failed (status " + std::to_string(hf.c.status) + ")");
+  if (!half[0].ok || !half[1].ok) return false;
+  if (ns == 0) return true;
+  // M = Lb_1 Lb_1^T + Lb_2 Lb_2^T - (A_SS + shift I), then its Cholesky factor (lower triangles only).
+  std::fill(M.begin(), M.end(), 0.0);
+  for (const auto& [k, pos] : sep_values) M[static_cast<size_t>(pos)] -= values[static_cast<size_t>(k)];
+  for (Index i = 0; i < ns; ++i) M[static_cast<size_t>(i * (ns + 1))] -= shift;
+  const int nsi = static_cast<int>(ns);
+  const double one = 1.0;
+  for (const Half& hf : half) dsyrk_("L", "N", &nsi, &nsi, &one, hf.Lb.data(), &nsi, &one, M.data(), &nsi);
+  int info = 0;
+  dpotrf_("L", &nsi, M.data(), &nsi, &info);
+  if (info < 0) throw_internal("LAPACK dpotrf: invalid argument " + std::to_string(-info));
+  return info == 0;
+}
+
+void CholmodSolver::Impl::solve_split(const VecX& pb, VecX& xp) {
+  // Forward: L_h [y_h; w_h] = [b_h; 0] gives w_h = -Lb_h^-1 L_Sh y_h, so the separator's right-hand side is
+  // b_S - L_S1 y_1 - L_S2 y_2 = b_S + Lb_1 w_1 + Lb_2 w_2. Backward: L_h^T [x_h; x_S] = [y_h; Lb_h^T x_S].
+  std::array<VecX, 2> y;
+  for (size_t h = 0; h < 2; ++h) {
+    const Half& hf = half[h];
+    y[h].setZero(static_cast<Index>(hf.cols.size()) + ns);
+    for (size_t t = 0; t < hf.cols.size(); ++t) y[h][static_cast<Index>(t)] = pb[static_cast<Index>(hf.cols[t])];
+  }
+  auto triangular = [&](int sys) {
+    std::array<bool, 2> ok{false, false};
+    run_two([&](int h) {
+      Half& hf = half[static_cast<size_t>(h)];
+      VecX& v = y[static_cast<size_t>(h)];
+      cholmod_dense B{};
+      B.nrow = static_cast<size_t>(v.size());
+      B.ncol = 1;
+      B.nzmax = B.nrow;
+      B.d = B.nrow;
+      B.x = v.data();
+      B.xtype = CHOLMOD_REAL;
+      B.dtype = CHOLMOD_DOUBLE;
+      cholmod_dense* X = cholmod_l_solve(sys, hf.L, &B, &hf.c);
+      if (!X) return;
+      v = Eigen::Map<const VecX>(static_cast<const double*>(X->x), v.size());
+      cholmod_l_free_dense(&X, &hf.c);
+      ok[static_cast<size_t>(h)] = true;
+    });
+    if (!ok[0] || !ok[1]) throw_internal("CHOLMOD: solve with a half failed");
+  };
+  triangular(CHOLMOD_L);
+  VecX xs(ns);
+  for (Index i = 0; i < ns; ++i) xs[i] = pb[static_cast<Index>(sep_cols[static_cast<size_t>(i)])];
+  using Dense = Eigen::Map<const Eigen::MatrixXd>;
+  if (ns > 0) {
+    for (size_t h = 0; h < 2; ++h) xs += Dense(half[h].Lb.data(), ns, ns).triangularView<Eigen::Lower>() * y[h].tail(ns);
+    const Dense Mf(M.data(), ns, ns);
+    Mf.triangularView<Eigen::Lower>().solveInPlace(xs);
+    Mf.transpose().triangularView<Eigen::Upper>().solveInPlace(xs);
+    for (size_t h = 0; h < 2; ++h)
+      y[h].tail(ns) = Dense(half[h].Lb.data(), ns, ns).transpose().triangularView<Eigen::Upper>() * xs;
+  }
+  triangular(CHOLMOD_Lt);
+  xp.resize(n);
+  for (size_t h = 0; h < 2; ++h)
+    for (size_t t = 0; t < half[h].cols.size(); ++t) xp[static_cast<Index>(half[h].cols[t])] = y[h][static_cast<Index>(t)];
+  for (Index i = 0; i < ns; ++i) xp[static_cast<Index>(sep_cols[static_cast<size_t>(i)])] = xs[i];
+}
+
 int CholmodSolver::threads() const {
   if (blas_threads_ > 0) return blas_threads_;
   // Automatic: the BLAS only gains on large supernodes. Measured per factorization (2 cores, amalgamated
@@ -247,12 +654,16 @@ int CholmodSolver::threads() const {
 
 bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
   Impl& m = *impl_;
-  if (!m.L) throw_internal("CholmodSolver::factorize called before analyze");
-  if (static_cast<Index>(values.size()) != static_cast<Index>(m.A->nzmax))
+  if (!m.L && !m.split) throw_internal("CholmodSolver::factorize called before analyze");
+  if (static_cast<Index>(values.size()) != m.nvalues)
     throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
   if (prepermute_ && !m.permuted) {
     m.factor_ok = false;
     switch_to_permuted();
+  }
+  if (m.split) {
+    m.factor_ok = m.factorize_split(values, shift);
+    return m.factor_ok;
   }
   auto* ax = static_cast<double*>(m.A->x);
   if (m.permuted) {
@@ -281,6 +692,13 @@ void CholmodSolver::solve(const VecX& b, VecX& x) const {
     pb.resize(m.n);
     for (Index k = 0; k < m.n; ++k) pb[k] = b[static_cast<Index>(m.perm[static_cast<size_t>(k)])];
   }
+  if (m.split) {
+    VecX xp;
+    m.solve_split(pb, xp);
+    x.resize(m.n);
+    for (Index k = 0; k < m.n; ++k) x[static_cast<Index>(m.perm[static_cast<size_t>(k)])] = xp[k];
+    return;
+  }
   cholmod_dense B{};
   B.nrow = static_cast<size_t>(m.n);
   B.ncol = 1;
@@ -301,7 +719,15 @@ void CholmodSolver::solve(const VecX& b, VecX& x) const {
   cholmod_l_free_dense(&X, &m.c);
 }
 
-double CholmodSolver::factor_nnz() const { return impl_->c.lnz; }
+double CholmodSolver::factor_nnz() const {
+  const Impl& m = *impl_;
+  if (m.split)
+    return m.half[0].c.lnz + m.half[1].c.lnz + 0.5 * static_cast<double>(m.ns) * static_cast<double>(m.ns + 1);
+  return m.c.lnz;
+}
+
+bool CholmodSolver::split_active() const { return impl_->split; }
+Index CholmodSolver::split_separator() const { return impl_->ns; }
 
 std::string CholmodSolver::ordering_name() const {
   switch (impl_->ordering) {

@@ -23,6 +23,7 @@ std::string to_string(NewtonStatus s) {
 NewtonSolver::NewtonSolver(Problem& problem, NewtonOptions options)
     : problem_(problem), options_(options), cholmod_(options.ordering), beta_(options.beta) {
   cholmod_.set_blas_threads(options.blas_threads);
+  cholmod_.set_split(options.split_factorization);
 }
 
 NewtonSolver::~NewtonSolver() = default;
@@ -234,6 +235,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     if (on_iteration) on_iteration(rec);
   }
   rep.factor_nnz = cholmod_.factor_nnz();
+  rep.split_separator = cholmod_.split_separator();
   rep.t_total = total.seconds();
   return rep;
 }

@@ -1,6 +1,7 @@
 // CholmodSolver: the same factorization and solution (to round-off) whatever its thread setting (serialised, automatic,
 // host teams region with a thread limit, or called from inside a parallel region), and a non-positive-
-// definite matrix reported as such on every path.
+// definite matrix reported as such on every path, and the split factorization (two halves on two cores)
+// equal to the whole one.
 #include <catch2/catch.hpp>
 #include <omp.h>
 
@@ -147,4 +148,104 @@ TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under ever
     CHECK_FALSE(pre.factorized());
     REQUIRE(pre.factorize(val, 0.3));
   }
+}
+
+namespace {
+// Grid Laplacian with distinct edge weights and a diagonal of c + (sum of the weights): every misplaced value shows.
+void weighted_grid(int m, double c, SparsityPattern& pat, std::vector<double>& val) {
+  grid_laplacian(m, 0.0, pat, val);
+  std::vector<double> diag(static_cast<std::size_t>(pat.n), c);
+  for (Index j = 0; j < pat.n; ++j)
+    for (Index k = pat.col_ptr[j]; k < pat.col_ptr[j + 1]; ++k) {
+      const Index i = pat.row_idx[k];
+      if (i == j) continue;
+      const double w = 1.0 + 0.5 * std::sin(1.3 * static_cast<double>(i) + 0.7 * static_cast<double>(j));
+      val[static_cast<std::size_t>(k)] = -w;
+      diag[static_cast<std::size_t>(i)] += w;
+      diag[static_cast<std::size_t>(j)] += w;
+    }
+  for (Index j = 0; j < pat.n; ++j) val[static_cast<std::size_t>(pat.col_ptr[j + 1] - 1)] = diag[static_cast<std::size_t>(j)];
+}
+}  // namespace
+
+TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and definiteness", "[solve][unit]") {
+  // 150 x 150 grid: 22 500 unknowns, above kSplitMinDof, so the default solver splits its nested-dissection
+  // tree into two halves and a dense separator (cholmod.cpp: plan_split) when two cores are there.
+  SparsityPattern pat;
+  std::vector<double> val;
+  weighted_grid(150, 1e-3, pat, val);
+  VecX b(pat.n);
+  for (Index i = 0; i < pat.n; ++i) b[i] = std::cos(0.11 * static_cast<double>(i * i)) + 0.2;
+  CholmodSolver whole, split;
+  whole.set_split(false);
+  whole.analyze(pat);
+  split.analyze(pat);
+  for (double shift : {0.0, 0.25, 2.0}) {
+    INFO("shift " << shift);
+    REQUIRE(whole.factorize(val, shift));
+    REQUIRE(split.factorize(val, shift));
+    CHECK_FALSE(whole.split_active());
+    if (omp_get_num_procs() >= 2 && omp_get_max_threads() >= 2) {
+      CHECK(split.split_active());
+      // A separator of the order of the grid's side (a nested-dissection cut), not the whole matrix.
+      CHECK(split.split_separator() > 0);
+      CHECK(split.split_separator() < 2 * 150);
+    }
+    VecX x_whole, x_split;
+    whole.solve(b, x_whole);
+    split.solve(b, x_split);
+    CHECK((apply(pat, val, shift, x_split) - b).norm() <= 1e-11 * b.norm());
+    CHECK((x_split - x_whole).norm() <= 1e-10 * x_whole.norm());
+  }
+  // Not positive definite: the smallest eigenvalue of the weighted Laplacian is about 1e-3, so a shift of
+  // -0.01 leaves a few negative eigenvalues, which live in the smooth (separator-coupled) modes.
+  CHECK_FALSE(whole.factorize(val, -0.01));
+  CHECK_FALSE(split.factorize(val, -0.01));
+  CHECK_FALSE(split.factorized());
+  CHECK_FALSE(split.factorize(val, -20.0));
+  REQUIRE(split.factorize(val, 0.25));
+
+  // From inside a parallel region: the halves run one after the other, same solution.
+  VecX x_ref, x_par;
+  split.solve(b, x_ref);
+  bool ok = false;
+#pragma omp parallel num_threads(2)
+  {
+#pragma omp single
+    {
+      ok = split.factorize(val, 0.25);
+      if (ok) split.solve(b, x_par);
+    }
+  }
+  REQUIRE(ok);
+  CHECK((x_par - x_ref).norm() <= 1e-13 * x_ref.norm());
+}
+
+TEST_CASE("CHOLMOD's split factorization handles a matrix of independent blocks", "[solve][unit]") {
+  // Two uncoupled grids (block diagonal): the elimination forest has two roots.
+  SparsityPattern one, pat;
+  std::vector<double> v1, val;
+  weighted_grid(70, 0.5, one, v1);
+  pat.n = 2 * one.n;
+  pat.col_ptr = one.col_ptr;
+  pat.row_idx = one.row_idx;
+  val = v1;
+  for (Index j = 0; j < one.n; ++j) {
+    for (Index k = one.col_ptr[j]; k < one.col_ptr[j + 1]; ++k) {
+      pat.row_idx.push_back(one.row_idx[k] + one.n);
+      val.push_back(2.0 * v1[static_cast<std::size_t>(k)]);
+    }
+    pat.col_ptr.push_back(static_cast<Index>(pat.row_idx.size()));
+  }
+  VecX b(pat.n);
+  for (Index i = 0; i < pat.n; ++i) b[i] = std::sin(0.29 * static_cast<double>(i)) - 0.3;
+  CholmodSolver s;
+  s.analyze(pat);
+  REQUIRE(s.factorize(val, 0.0));
+  VecX x;
+  s.solve(b, x);
+  CHECK((apply(pat, val, 0.0, x) - b).norm() <= 1e-11 * b.norm());
+  // The second block hangs beside the first one's separator chain and goes to one half whole.
+  if (omp_get_num_procs() >= 2 && omp_get_max_threads() >= 2) CHECK(s.split_active());
+  CHECK_FALSE(s.factorize(val, -100.0));
 }

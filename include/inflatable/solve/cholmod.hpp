@@ -44,6 +44,16 @@ class CholmodSolver {
   // solve); a one-off factorization with many solves (the stripe pattern) turns it off.
   void set_prepermute(bool on) { prepermute_ = on; }
   int threads() const;  // the thread request of the next call (0 = one per core)
+  // Split factorization (default on; pre-permuted path only, with two or more cores, unless set_blas_threads(1)):
+  // the nested-dissection tree is cut below its top separator chain into two halves of about equal work,
+  // factorized at the same time on one core each, and the separator's Schur complement is factorized
+  // densely (cholmod.cpp: plan_split). Used from kSplitMinDof unknowns when the predicted cost is at most
+  // 80 % of the whole factor's. Same solutions to round-off.
+  void set_split(bool on) { split_ = on; }
+  bool split_active() const;      // after the first factorization
+  Index split_separator() const;  // separator columns of the split (0 if none)
+  static constexpr Index kSplitMinDof = 4000;
+  static constexpr Index kMaxSeparator = 4000;
 
  private:
   void switch_to_permuted();
@@ -51,6 +61,7 @@ class CholmodSolver {
   std::unique_ptr<Impl> impl_;
   int blas_threads_ = 0;
   bool prepermute_ = true;
+  bool split_ = true;
 };
 
 }  // namespace inflatable::solve

@@ -65,6 +65,7 @@ struct NewtonOptions {
   int project_on_after = 5;
   CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
   int blas_threads = 0;  // threads inside CHOLMOD, 0 = automatic (CholmodSolver::set_blas_threads)
+  bool split_factorization = true;  // CholmodSolver::set_split
 };
 
 enum class NewtonStatus { Converged, MaxIterations, LineSearchFailed, ShiftDiverged, NonFinite };
@@ -89,6 +90,7 @@ struct NewtonReport {
   double last_tau = 0;
   Index free_vars = 0;
   double factor_nnz = 0;
+  Index split_separator = 0;   // separator columns of a split factorization (CholmodSolver::set_split), 0 = whole
   // seconds
   double t_energy = 0, t_gradient = 0, t_hessian = 0, t_analyze = 0, t_factorize = 0, t_solve = 0, t_total = 0;
   std::vector<NewtonIteration> history;
