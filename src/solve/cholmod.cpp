@@ -7,16 +7,18 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <limits>
 
 #include "inflatable/core/error.hpp"
 
+// BLAS / LAPACK (Fortran ABI, with the hidden lengths of the character arguments).
 extern "C" {
 void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
-            const int* lda, const double* beta, double* c, const int* ldc);
-void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info);
+            const int* lda, const double* beta, double* c, const int* ldc, std::size_t uplo_len, std::size_t trans_len);
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t uplo_len);
 }
 
 namespace inflatable::solve {
@@ -296,7 +298,7 @@ struct CholmodSolver::Impl {
     cholmod_l_finish(&c);
   }
   void build_split(const SplitPlan& plan, const std::vector<SuiteSparse_long>& inv);
-  bool factorize_split(const std::vector<double>& values, double shift);
+  bool factorize_split(const std::vector<double>& values, double shift, int dense_threads);
   void solve_split(const VecX& pb, VecX& xp);
   Index nvalues = 0;  // entries of the caller's pattern
 };
@@ -564,7 +566,7 @@ void separator_block(const cholmod_factor* L, Index ns, std::vector<double>& out
 }
 }  // namespace
 
-bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift) {
+bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift, int dense_threads) {
   double beta[2] = {shift, 0.0};
   run_two([&](int h) {
     Half& hf = half[static_cast<size_t>(h)];
@@ -588,9 +590,13 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
   for (Index i = 0; i < ns; ++i) M[static_cast<size_t>(i * (ns + 1))] -= shift;
   const int nsi = static_cast<int>(ns);
   const double one = 1.0;
-  for (const Half& hf : half) dsyrk_("L", "N", &nsi, &nsi, &one, hf.Lb.data(), &nsi, &one, M.data(), &nsi);
-  int info = 0;
-  dpotrf_("L", &nsi, M.data(), &nsi, &info);
+  // The dense part on the BLAS threads the caller allows (0 = one per core), like a whole factorization.
+  const int info = with_cholmod_threads(dense_threads, [&] {
+    for (const Half& hf : half) dsyrk_("L", "N", &nsi, &nsi, &one, hf.Lb.data(), &nsi, &one, M.data(), &nsi, 1, 1);
+    int res = 0;
+    dpotrf_("L", &nsi, M.data(), &nsi, &res, 1);
+    return res;
+  });
   if (info < 0) throw_internal("LAPACK dpotrf: invalid argument " + std::to_string(-info));
   return info == 0;
 }
@@ -662,7 +668,7 @@ bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
     switch_to_permuted();
   }
   if (m.split) {
-    m.factor_ok = m.factorize_split(values, shift);
+    m.factor_ok = m.factorize_split(values, shift, blas_threads_);
     return m.factor_ok;
   }
   auto* ax = static_cast<double*>(m.A->x);

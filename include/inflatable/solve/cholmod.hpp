@@ -27,7 +27,7 @@ class CholmodSolver {
   bool factorized() const;
   // x = (A + shift I)^{-1} b with the last successful factorization.
   void solve(const VecX& b, VecX& x) const;
-  // Nonzeros of the factor L (after analyze / factorize).
+  // Nonzeros of the factor L (after analyze / factorize; for a split factorization its stored entries).
   double factor_nnz() const;
   std::string ordering_name() const;
   // Threads CHOLMOD and its (OpenMP) BLAS may use, at most one per core. 1 runs the call serialised;
@@ -44,11 +44,15 @@ class CholmodSolver {
   // solve); a one-off factorization with many solves (the stripe pattern) turns it off.
   void set_prepermute(bool on) { prepermute_ = on; }
   int threads() const;  // the thread request of the next call (0 = one per core)
-  // Split factorization (default on; pre-permuted path only, with two or more cores, unless set_blas_threads(1)):
-  // the nested-dissection tree is cut below its top separator chain into two halves of about equal work,
-  // factorized at the same time on one core each, and the separator's Schur complement is factorized
-  // densely (cholmod.cpp: plan_split). Used from kSplitMinDof unknowns when the predicted cost is at most
-  // 80 % of the whole factor's. Same solutions to round-off.
+  // Split factorization (default on; pre-permuted path only, with two or more cores and OpenMP threads, unless
+  // set_blas_threads(1)): the elimination tree of the ordered matrix is cut below its top separator chain
+  // into two halves of about equal work, factorized at the same time on one core each, and the separator's
+  // Schur complement is factorized densely on the BLAS threads (cholmod.cpp: plan_split). Used from
+  // kSplitMinDof unknowns when the predicted cost (larger half + separator columns + 0.3 ns^3 for the dense
+  // part) is below 80 % of the whole factor's, with at most kMaxSeparator separator columns (3 dense
+  // ns x ns blocks: 384 MB at 4000). Whether to split is decided at the first factorization after analyze();
+  // set_split and set_blas_threads(1) change that only at the next analyze(). Same solutions to round-off. factor_nnz() then counts the
+  // stored entries (both halves, each with its separator block, and the dense factor).
   void set_split(bool on) { split_ = on; }
   bool split_active() const;      // after the first factorization
   Index split_separator() const;  // separator columns of the split (0 if none)
