@@ -101,6 +101,51 @@ void configure(cholmod_common& c) {
   c.nrelax[2] = 192;
 }
 
+// One entry of a lower triangle: row >= col, and k, the index of its value in the caller's pattern.
+struct LowerEntry {
+  SuiteSparse_long row, col;
+  Index k;
+};
+
+// The m x m lower-triangular CHOLMOD matrix of the entries (rows sorted in each column, values zero), and
+// slot[e.k] = the position of entry e in its values. Two stable counting passes: the entries ordered by row,
+// then dealt out to their columns, so that each column receives its rows in increasing order.
+template <class Slot>
+cholmod_sparse* lower_from_entries(const std::vector<LowerEntry>& e, size_t m, std::vector<Slot>& slot,
+                                   cholmod_common& c) {
+  cholmod_sparse* A = cholmod_l_allocate_sparse(m, m, e.size(), /*sorted*/ 1, /*packed*/ 1, /*stype*/ -1, CHOLMOD_REAL, &c);
+  if (!A)
+    throw_internal("CHOLMOD: cannot allocate a " + std::to_string(m) + " x " + std::to_string(m) + " matrix with " +
+                   std::to_string(e.size()) + " nonzeros");
+  auto* bp = static_cast<SuiteSparse_long*>(A->p);
+  auto* bi = static_cast<SuiteSparse_long*>(A->i);
+  std::memset(A->x, 0, sizeof(double) * e.size());
+  std::vector<SuiteSparse_long> row_start(m + 1, 0);
+  std::fill(bp, bp + m + 1, 0);
+  for (const LowerEntry& t : e) {
+    ++row_start[static_cast<size_t>(t.row) + 1];
+    ++bp[t.col + 1];
+  }
+  for (size_t r = 0; r < m; ++r) {
+    row_start[r + 1] += row_start[r];
+    bp[r + 1] += bp[r];
+  }
+  std::vector<size_t> by_row(e.size());
+  for (size_t q = 0; q < e.size(); ++q) by_row[static_cast<size_t>(row_start[static_cast<size_t>(e[q].row)]++)] = q;
+  std::vector<SuiteSparse_long> next(bp, bp + m);
+  for (const size_t q : by_row) {
+    const LowerEntry& t = e[q];
+    const SuiteSparse_long sl = next[static_cast<size_t>(t.col)]++;
+    if (sl > bp[t.col] && bi[sl - 1] == t.row) {
+      cholmod_l_free_sparse(&A, &c);
+      throw_internal("CHOLMOD: duplicate entry in the sparsity pattern");
+    }
+    bi[sl] = t.row;
+    slot[static_cast<size_t>(t.k)] = static_cast<Slot>(sl);
+  }
+  return A;
+}
+
 // The split of a nested-dissection elimination tree into a separator and two halves (CholmodSolver::set_split).
 //
 // A symmetric matrix ordered by nested dissection (METIS) and postordered has an elimination tree whose top is a
@@ -113,7 +158,7 @@ void configure(cholmod_common& c) {
 // supernodes that make most of a sheet's tree are too small for a parallel BLAS.
 struct SplitPlan {
   std::vector<signed char> group;  // per permuted column: 0 separator, 1 or 2 the half
-  Index ns = 0;                    // separator columns
+  Index ns = 0;                    // separator columns (at least the root of the tree)
   double work[2] = {0, 0}, sep_work = 0, total = 0;
   // Predicted cost in units of sparse factorization work: the larger half plus the separator's own columns
   // (both halves factorize them), plus the dense separator update and factorization (2 ns^3 + ns^3 / 3
@@ -372,52 +417,18 @@ void CholmodSolver::switch_to_permuted() {
     return;
   }
 
-  // The pattern of P A P^T, lower triangle, rows sorted in each column, and to_permuted: two stable counting
-  // passes, the entries ordered by their permuted row, then dealt out to their permuted columns.
-  cholmod_sparse* B = cholmod_l_allocate_sparse(n, n, nnz, /*sorted*/ 1, /*packed*/ 1, /*stype*/ -1, CHOLMOD_REAL,
-                                                &m.c);
-  if (!B)
-    throw_internal("CHOLMOD: cannot allocate the permuted " + std::to_string(n) + " x " + std::to_string(n) +
-                   " matrix");
-  auto* bp = static_cast<SuiteSparse_long*>(B->p);
-  auto* bi = static_cast<SuiteSparse_long*>(B->i);
-  std::memset(B->x, 0, sizeof(double) * nnz);
+  // The pattern of P A P^T, lower triangle, and to_permuted: the slot of each caller's value.
+  cholmod_sparse* B = nullptr;
   {
-    // Entries in order of their permuted row: the caller's index k and the permuted column.
-    std::vector<Index> by_row(nnz);
-    std::vector<SuiteSparse_long> by_row_col(nnz);
-    std::vector<SuiteSparse_long> start(n + 1, 0);
-    std::fill(bp, bp + n + 1, 0);
+    std::vector<LowerEntry> e;
+    e.reserve(nnz);
     for (size_t j = 0; j < n; ++j)
       for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
         const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
-        ++start[static_cast<size_t>(std::max(a, b)) + 1];
-        ++bp[std::min(a, b) + 1];
+        e.push_back({std::max(a, b), std::min(a, b), static_cast<Index>(k)});
       }
-    for (size_t r = 0; r < n; ++r) start[r + 1] += start[r];
-    for (size_t c = 0; c < n; ++c) bp[c + 1] += bp[c];
-    const std::vector<SuiteSparse_long> row_begin(start);  // permuted row r: [row_begin[r], row_begin[r + 1])
-    for (size_t j = 0; j < n; ++j)
-      for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
-        const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
-        const auto pos = static_cast<size_t>(start[static_cast<size_t>(std::max(a, b))]++);
-        by_row[pos] = static_cast<Index>(k);
-        by_row_col[pos] = std::min(a, b);
-      }
-    // Dealt out by increasing row, each column receives its rows in order.
-    std::copy(bp, bp + n, start.begin());
     m.to_permuted.assign(nnz, 0);
-    for (size_t r = 0; r < n; ++r)
-      for (SuiteSparse_long pos = row_begin[r]; pos < row_begin[r + 1]; ++pos) {
-        const SuiteSparse_long c = by_row_col[static_cast<size_t>(pos)];
-        const SuiteSparse_long slot = start[static_cast<size_t>(c)]++;
-        if (slot > bp[c] && bi[slot - 1] == static_cast<SuiteSparse_long>(r)) {
-          cholmod_l_free_sparse(&B, &m.c);
-          throw_internal("CHOLMOD: duplicate entry in the sparsity pattern");
-        }
-        bi[slot] = static_cast<SuiteSparse_long>(r);
-        m.to_permuted[static_cast<size_t>(by_row[static_cast<size_t>(pos)])] = static_cast<Index>(slot);
-      }
+    B = lower_from_entries(e, n, m.to_permuted, m.c);
   }
 
   // Supernodal analysis of P A P^T in its natural order. P includes CHOLMOD's postorder of the
@@ -457,30 +468,23 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
     cols.push_back(static_cast<SuiteSparse_long>(j));
   }
   if (static_cast<Index>(sep_cols.size()) != ns) throw_internal("CHOLMOD split: separator size mismatch");
-  struct Entry {
-    std::int32_t row, col;  // local, row >= col
-    Index k;                // the caller's value
-  };
   sep_values.clear();
+  if (nnz >= static_cast<size_t>(std::numeric_limits<std::int32_t>::max()))
+    throw_internal("CHOLMOD split: too many entries for 32-bit slots");
   for (size_t h = 0; h < 2; ++h) {
     Half& hf = half[h];
-    const size_t m = hf.cols.size() + static_cast<size_t>(ns);
-    if (m >= static_cast<size_t>(std::numeric_limits<std::int32_t>::max()) ||
-        nnz >= static_cast<size_t>(std::numeric_limits<std::int32_t>::max()))
-      throw_internal("CHOLMOD split: matrix too large for 32-bit local indices");
     // This half's entries: both ends in its own columns or the separator (the halves never meet).
-    std::vector<Entry> e;
+    std::vector<LowerEntry> e;
+    const auto own = static_cast<SuiteSparse_long>(hf.cols.size());
     for (size_t j = 0; j < nn; ++j)
       for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
         const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
         const int ga = plan.group[static_cast<size_t>(a)], gb = plan.group[static_cast<size_t>(b)];
         if (ga != 0 && gb != 0 && ga != gb) throw_internal("CHOLMOD split: an entry couples the two halves");
         if ((ga != 0 && ga != static_cast<int>(h) + 1) || (gb != 0 && gb != static_cast<int>(h) + 1)) continue;
-        const auto own = static_cast<SuiteSparse_long>(hf.cols.size());
         const SuiteSparse_long la = loc[static_cast<size_t>(a)] + (ga == 0 ? own : 0);
         const SuiteSparse_long lb = loc[static_cast<size_t>(b)] + (gb == 0 ? own : 0);
-        e.push_back({static_cast<std::int32_t>(std::max(la, lb)), static_cast<std::int32_t>(std::min(la, lb)),
-                     static_cast<Index>(k)});
+        e.push_back({std::max(la, lb), std::min(la, lb), static_cast<Index>(k)});
         if (h == 0 && ga == 0 && gb == 0) {
           const SuiteSparse_long i = std::max(loc[static_cast<size_t>(a)], loc[static_cast<size_t>(b)]);
           const SuiteSparse_long jj = std::min(loc[static_cast<size_t>(a)], loc[static_cast<size_t>(b)]);
@@ -493,38 +497,8 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
     hf.c.nmethods = 1;
     hf.c.method[0].ordering = CHOLMOD_NATURAL;
     hf.c.postorder = 0;
-    hf.A = cholmod_l_allocate_sparse(m, m, e.size(), /*sorted*/ 1, /*packed*/ 1, /*stype*/ -1, CHOLMOD_REAL, &hf.c);
-    if (!hf.A) throw_internal("CHOLMOD split: cannot allocate a half of " + std::to_string(m) + " columns");
-    auto* bp = static_cast<SuiteSparse_long*>(hf.A->p);
-    auto* bi = static_cast<SuiteSparse_long*>(hf.A->i);
-    std::memset(hf.A->x, 0, sizeof(double) * e.size());
-    // Entries ordered by row (counting sort), then dealt out to their columns: rows come out sorted.
-    std::vector<SuiteSparse_long> row_start(m + 1, 0);
-    std::fill(bp, bp + m + 1, 0);
-    for (const Entry& t : e) {
-      ++row_start[static_cast<size_t>(t.row) + 1];
-      ++bp[t.col + 1];
-    }
-    for (size_t r = 0; r < m; ++r) {
-      row_start[r + 1] += row_start[r];
-      bp[r + 1] += bp[r];
-    }
-    std::vector<std::int32_t> by_row(e.size());
-    {
-      std::vector<SuiteSparse_long> next(row_start.begin(), row_start.end() - 1);
-      for (size_t q = 0; q < e.size(); ++q)
-        by_row[static_cast<size_t>(next[static_cast<size_t>(e[q].row)]++)] = static_cast<std::int32_t>(q);
-    }
-    std::vector<SuiteSparse_long> next(bp, bp + m);
-    hf.slot.assign(static_cast<size_t>(nnz), -1);  // 32 bits: slots < m entries
-    for (const std::int32_t q : by_row) {
-      const Entry& t = e[static_cast<size_t>(q)];
-      const SuiteSparse_long sl = next[static_cast<size_t>(t.col)]++;
-      if (sl > bp[t.col] && bi[sl - 1] == t.row) throw_internal("CHOLMOD: duplicate entry in the sparsity pattern");
-      bi[sl] = t.row;
-      hf.slot[static_cast<size_t>(t.k)] = static_cast<std::int32_t>(sl);
-    }
-    std::vector<Entry>().swap(e);
+    hf.slot.assign(nnz, -1);
+    hf.A = lower_from_entries(e, static_cast<size_t>(own + ns), hf.slot, hf.c);
   }
   // The caller's pattern is not needed any more (factorize fills the halves).
   cholmod_l_free_sparse(&A, &c);
@@ -577,13 +551,12 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
       if (slot[k] >= 0) ax[slot[k]] = values[static_cast<size_t>(k)];
     const int ok = cholmod_l_factorize_p(hf.A, beta, nullptr, 0, hf.L, &hf.c);
     hf.ok = ok && hf.c.status == CHOLMOD_OK && hf.L->minor == hf.L->n;
-    if (hf.ok && ns > 0) separator_block(hf.L, ns, hf.Lb);
+    if (hf.ok) separator_block(hf.L, ns, hf.Lb);
   });
   for (const Half& hf : half)
     if (!hf.ok && hf.c.status != CHOLMOD_NOT_POSDEF && hf.c.status < CHOLMOD_OK)
       throw_internal("CHOLMOD: numeric factorization of a half failed (status " + std::to_string(hf.c.status) + ")");
   if (!half[0].ok || !half[1].ok) return false;
-  if (ns == 0) return true;
   // M = Lb_1 Lb_1^T + Lb_2 Lb_2^T - (A_SS + shift I), then its Cholesky factor (lower triangles only).
   std::fill(M.begin(), M.end(), 0.0);
   for (const auto& [k, pos] : sep_values) M[static_cast<size_t>(pos)] -= values[static_cast<size_t>(k)];
@@ -635,14 +608,12 @@ void CholmodSolver::Impl::solve_split(const VecX& pb, VecX& xp) {
   VecX xs(ns);
   for (Index i = 0; i < ns; ++i) xs[i] = pb[static_cast<Index>(sep_cols[static_cast<size_t>(i)])];
   using Dense = Eigen::Map<const Eigen::MatrixXd>;
-  if (ns > 0) {
-    for (size_t h = 0; h < 2; ++h) xs += Dense(half[h].Lb.data(), ns, ns).triangularView<Eigen::Lower>() * y[h].tail(ns);
-    const Dense Mf(M.data(), ns, ns);
-    Mf.triangularView<Eigen::Lower>().solveInPlace(xs);
-    Mf.transpose().triangularView<Eigen::Upper>().solveInPlace(xs);
-    for (size_t h = 0; h < 2; ++h)
-      y[h].tail(ns) = Dense(half[h].Lb.data(), ns, ns).transpose().triangularView<Eigen::Upper>() * xs;
-  }
+  for (size_t h = 0; h < 2; ++h) xs += Dense(half[h].Lb.data(), ns, ns).triangularView<Eigen::Lower>() * y[h].tail(ns);
+  const Dense Mf(M.data(), ns, ns);
+  Mf.triangularView<Eigen::Lower>().solveInPlace(xs);
+  Mf.transpose().triangularView<Eigen::Upper>().solveInPlace(xs);
+  for (size_t h = 0; h < 2; ++h)
+    y[h].tail(ns) = Dense(half[h].Lb.data(), ns, ns).transpose().triangularView<Eigen::Upper>() * xs;
   triangular(CHOLMOD_Lt);
   xp.resize(n);
   for (size_t h = 0; h < 2; ++h)

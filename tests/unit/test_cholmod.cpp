@@ -41,6 +41,36 @@ VecX apply(const SparsityPattern& pat, const std::vector<double>& val, double sh
   symmetric_multiply(pat, val, x, y);
   return y + shift * x;
 }
+
+// Grid Laplacian with distinct edge weights and a diagonal of c + (sum of the weights): every misplaced value shows.
+void weighted_grid(int m, double c, SparsityPattern& pat, std::vector<double>& val) {
+  grid_laplacian(m, 0.0, pat, val);
+  std::vector<double> diag(static_cast<std::size_t>(pat.n), c);
+  for (Index j = 0; j < pat.n; ++j)
+    for (Index k = pat.col_ptr[j]; k < pat.col_ptr[j + 1]; ++k) {
+      const Index i = pat.row_idx[k];
+      if (i == j) continue;
+      const double w = 1.0 + 0.5 * std::sin(1.3 * static_cast<double>(i) + 0.7 * static_cast<double>(j));
+      val[static_cast<std::size_t>(k)] = -w;
+      diag[static_cast<std::size_t>(i)] += w;
+      diag[static_cast<std::size_t>(j)] += w;
+    }
+  for (Index j = 0; j < pat.n; ++j) val[static_cast<std::size_t>(pat.col_ptr[j + 1] - 1)] = diag[static_cast<std::size_t>(j)];
+}
+
+// Factorizes A + shift I and solves for b from one thread of a parallel region; false if not definite.
+bool solve_in_parallel_region(CholmodSolver& s, const std::vector<double>& val, double shift, const VecX& b, VecX& x) {
+  bool ok = false;
+#pragma omp parallel num_threads(2)
+  {
+#pragma omp single
+    {
+      ok = s.factorize(val, shift);
+      if (ok) s.solve(b, x);
+    }
+  }
+  return ok;
+}
 }  // namespace
 
 TEST_CASE("CHOLMOD gives the same solution on one thread, on every core and inside a parallel region",
@@ -78,16 +108,7 @@ TEST_CASE("CHOLMOD gives the same solution on one thread, on every core and insi
 
     // From inside a parallel region (no host teams region can open there): serialised, same result.
     VecX x_par;
-    bool ok = false;
-#pragma omp parallel num_threads(2)
-    {
-#pragma omp single
-      {
-        ok = s.factorize(val, 0.5);
-        if (ok) s.solve(b, x_par);
-      }
-    }
-    REQUIRE(ok);
+    REQUIRE(solve_in_parallel_region(s, val, 0.5, b, x_par));
     CHECK((x_par - x_ref).norm() <= 1e-12 * x_ref.norm());
   }
 }
@@ -109,20 +130,7 @@ TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under ever
   // permutation) must give the same solution.
   SparsityPattern pat;
   std::vector<double> val;
-  const int m = 40;
-  grid_laplacian(m, 0.0, pat, val);
-  std::vector<double> diag(static_cast<std::size_t>(pat.n), 1e-2);
-  for (Index j = 0; j < pat.n; ++j)
-    for (Index k = pat.col_ptr[j]; k < pat.col_ptr[j + 1]; ++k) {
-      const Index i = pat.row_idx[k];
-      if (i == j) continue;
-      const double w = 1.0 + 0.5 * std::sin(1.3 * static_cast<double>(i) + 0.7 * static_cast<double>(j));
-      val[static_cast<std::size_t>(k)] = -w;
-      diag[static_cast<std::size_t>(i)] += w;
-      diag[static_cast<std::size_t>(j)] += w;
-    }
-  for (Index j = 0; j < pat.n; ++j)
-    val[static_cast<std::size_t>(pat.col_ptr[j + 1] - 1)] = diag[static_cast<std::size_t>(j)];  // diagonal last
+  weighted_grid(40, 1e-2, pat, val);
   VecX b(pat.n);
   for (Index i = 0; i < pat.n; ++i) b[i] = std::cos(0.11 * static_cast<double>(i * i)) + 0.2;
   for (auto ord : {CholmodSolver::Ordering::Auto, CholmodSolver::Ordering::Amd, CholmodSolver::Ordering::Metis,
@@ -150,23 +158,6 @@ TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under ever
   }
 }
 
-namespace {
-// Grid Laplacian with distinct edge weights and a diagonal of c + (sum of the weights): every misplaced value shows.
-void weighted_grid(int m, double c, SparsityPattern& pat, std::vector<double>& val) {
-  grid_laplacian(m, 0.0, pat, val);
-  std::vector<double> diag(static_cast<std::size_t>(pat.n), c);
-  for (Index j = 0; j < pat.n; ++j)
-    for (Index k = pat.col_ptr[j]; k < pat.col_ptr[j + 1]; ++k) {
-      const Index i = pat.row_idx[k];
-      if (i == j) continue;
-      const double w = 1.0 + 0.5 * std::sin(1.3 * static_cast<double>(i) + 0.7 * static_cast<double>(j));
-      val[static_cast<std::size_t>(k)] = -w;
-      diag[static_cast<std::size_t>(i)] += w;
-      diag[static_cast<std::size_t>(j)] += w;
-    }
-  for (Index j = 0; j < pat.n; ++j) val[static_cast<std::size_t>(pat.col_ptr[j + 1] - 1)] = diag[static_cast<std::size_t>(j)];
-}
-}  // namespace
 
 TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and definiteness", "[solve][unit]") {
   // 150 x 150 grid: 22 500 unknowns, above kSplitMinDof, so the default solver splits its nested-dissection
@@ -208,16 +199,7 @@ TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and 
   // From inside a parallel region: the halves run one after the other, same solution.
   VecX x_ref, x_par;
   split.solve(b, x_ref);
-  bool ok = false;
-#pragma omp parallel num_threads(2)
-  {
-#pragma omp single
-    {
-      ok = split.factorize(val, 0.25);
-      if (ok) split.solve(b, x_par);
-    }
-  }
-  REQUIRE(ok);
+  REQUIRE(solve_in_parallel_region(split, val, 0.25, b, x_par));
   CHECK((x_par - x_ref).norm() <= 1e-13 * x_ref.norm());
 }
 
