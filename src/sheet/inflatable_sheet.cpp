@@ -69,8 +69,15 @@ void InflatableSheet::build_topology() {
   const Index n = mesh_.num_vertices(), m = mesh_.num_faces();
   top_.assign(static_cast<std::size_t>(n), -1);
   bottom_.assign(static_cast<std::size_t>(n), -1);
+  // Nodes numbered in a spatial order of the rest vertices, top and bottom node of a vertex side by side
+  // (see solve::spatial_order: the colour loops only run in parallel when neighbouring elements also sit
+  // side by side in memory).
+  const std::vector<Index> order = solve::spatial_order(mesh_.V);
+  std::vector<Index> rank(static_cast<std::size_t>(n));
   int next = 0;
-  for (Index v = 0; v < n; ++v) {
+  for (Index i = 0; i < n; ++i) {
+    const Index v = order[static_cast<std::size_t>(i)];
+    rank[static_cast<std::size_t>(v)] = i;
     top_[v] = next++;
     bottom_[v] = mesh_.fused[v] ? top_[v] : next++;
   }
@@ -89,6 +96,14 @@ void InflatableSheet::build_topology() {
       elem_nodes_[3 * (m + f) + k] = bottom_[mesh_.F(f, k)];
     }
   colours_ = colour_elements(elem_nodes_, 3, num_nodes_);
+  {
+    // Inside a colour, elements in the spatial order (the top and bottom copy of a face together).
+    std::vector<Index> key(static_cast<std::size_t>(2 * m));
+    for (Index f = 0; f < m; ++f)
+      key[static_cast<std::size_t>(f)] = key[static_cast<std::size_t>(m + f)] =
+          std::min({rank[mesh_.F(f, 0)], rank[mesh_.F(f, 1)], rank[mesh_.F(f, 2)]});
+    solve::sort_colours(colours_, key);
+  }
   build_hinges();
   scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, kHingeNodes}});
 
@@ -171,6 +186,10 @@ void InflatableSheet::build_hinges() {
     for (int n : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)}) hinge_nodes_.push_back(n);
   }
   hinge_colours_ = colour_elements(hinge_nodes_, kHingeNodes, num_nodes_);
+  std::vector<Index> key(hinge_nodes_.size() / kHingeNodes);
+  for (std::size_t h = 0; h < key.size(); ++h)
+    key[h] = *std::min_element(&hinge_nodes_[kHingeNodes * h], &hinge_nodes_[kHingeNodes * h] + kHingeNodes);
+  solve::sort_colours(hinge_colours_, key);
 }
 
 void InflatableSheet::update_hinge_stiffness() {
@@ -309,30 +328,24 @@ EnergyTerms InflatableSheet::energy(const VecX& x) const {
 void InflatableSheet::gradient(const VecX& x, VecX& g) const {
   const Index m = mesh_.num_faces();
   g.setZero(num_vars());
-  for (const auto& col : colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index e = col[i];
-      const Index f = e < m ? e : e - m;
-      const Mat3 X = corners(x, e);
-      Vec9 ge, gp;
-      membrane_element(X, rest_[f], params(f), &ge, nullptr);
-      if (!wall_face_[f]) {
-        pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, &gp, nullptr);
-        ge += gp;
-      }
-      const int* nd = &elem_nodes_[3 * e];
-      for (int k = 0; k < 3; ++k) g.segment<3>(3 * nd[k]) += ge.segment<3>(3 * k);
-    });
-  }
-  for (const auto& col : hinge_colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index h = col[i];
-      Vec18 gh;
-      crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], &gh, nullptr);
-      const int* nd = &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)];
-      for (int k = 0; k < kHingeNodes; ++k) g.segment<3>(3 * nd[k]) += gh.segment<3>(3 * k);
-    });
-  }
+  parallel_for_groups(colours_, [&](Index e) {
+    const Index f = e < m ? e : e - m;
+    const Mat3 X = corners(x, e);
+    Vec9 ge, gp;
+    membrane_element(X, rest_[f], params(f), &ge, nullptr);
+    if (!wall_face_[f]) {
+      pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, &gp, nullptr);
+      ge += gp;
+    }
+    const int* nd = &elem_nodes_[3 * e];
+    for (int k = 0; k < 3; ++k) g.segment<3>(3 * nd[k]) += ge.segment<3>(3 * k);
+  });
+  parallel_for_groups(hinge_colours_, [&](Index h) {
+    Vec18 gh;
+    crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], &gh, nullptr);
+    const int* nd = &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)];
+    for (int k = 0; k < kHingeNodes; ++k) g.segment<3>(3 * nd[k]) += gh.segment<3>(3 * k);
+  });
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {
     Vec3 ga;
     attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], &ga, nullptr);
@@ -345,31 +358,25 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
   const Index m = mesh_.num_faces();
   const auto& pat = scatter_.pattern();
   if (static_cast<Index>(values.size()) != pat.nnz()) values.assign(static_cast<std::size_t>(pat.nnz()), 0.0);
-  for (const auto& col : colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index e = col[i];
-      const Index f = e < m ? e : e - m;
-      const Mat3 X = corners(x, e);
-      Mat9 He, Hp;
-      membrane_element(X, rest_[f], params(f), nullptr, &He, nullptr, project);
-      if (!wall_face_[f]) {
-        pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, &Hp);
-        He += Hp;
-      }
-      He *= scale;
-      scatter_.scatter<3>(0, e, He, &elem_nodes_[3 * e], values.data());
-    });
-  }
-  for (const auto& col : hinge_colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index h = col[i];
-      Mat18 Hh;
-      crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh);
-      if (project) project_psd(Hh);
-      Hh *= scale;
-      scatter_.scatter<kHingeNodes>(1, h, Hh, &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)], values.data());
-    });
-  }
+  parallel_for_groups(colours_, [&](Index e) {
+    const Index f = e < m ? e : e - m;
+    const Mat3 X = corners(x, e);
+    Mat9 He, Hp;
+    membrane_element(X, rest_[f], params(f), nullptr, &He, nullptr, project);
+    if (!wall_face_[f]) {
+      pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, &Hp);
+      He += Hp;
+    }
+    He *= scale;
+    scatter_.scatter<3>(0, e, He, &elem_nodes_[3 * e], values.data());
+  });
+  parallel_for_groups(hinge_colours_, [&](Index h) {
+    Mat18 Hh;
+    crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh);
+    if (project) project_psd(Hh);
+    Hh *= scale;
+    scatter_.scatter<kHingeNodes>(1, h, Hh, &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)], values.data());
+  });
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {
     Mat3 Ha;
     attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], nullptr, &Ha);

@@ -40,4 +40,41 @@ std::vector<std::vector<Index>> colour_elements(const std::vector<int>& nodes, i
   return colours;
 }
 
+std::vector<Index> spatial_order(const MatX2& points) {
+  const Index n = points.rows();
+  std::vector<Index> order(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+  if (n == 0) return order;
+  const Eigen::RowVector2d lo = points.colwise().minCoeff(), hi = points.colwise().maxCoeff();
+  const double ext = std::max((hi - lo).maxCoeff(), 1e-300);
+  auto spread = [](std::uint64_t v) {  // bits of a 21-bit integer to every other bit
+    v &= 0x1fffff;
+    v = (v | v << 16) & 0x0000ffff0000ffffULL;
+    v = (v | v << 8) & 0x00ff00ff00ff00ffULL;
+    v = (v | v << 4) & 0x0f0f0f0f0f0f0f0fULL;
+    v = (v | v << 2) & 0x3333333333333333ULL;
+    v = (v | v << 1) & 0x5555555555555555ULL;
+    return v;
+  };
+  std::vector<std::uint64_t> code(static_cast<std::size_t>(n));
+  for (Index i = 0; i < n; ++i) {
+    const double qx = std::clamp((points(i, 0) - lo[0]) / ext, 0.0, 1.0) * 2097151.0;
+    const double qy = std::clamp((points(i, 1) - lo[1]) / ext, 0.0, 1.0) * 2097151.0;
+    code[static_cast<std::size_t>(i)] =
+        spread(static_cast<std::uint64_t>(qx)) | spread(static_cast<std::uint64_t>(qy)) << 1;
+  }
+  std::sort(order.begin(), order.end(), [&](Index a, Index b) {
+    const auto ca = code[static_cast<std::size_t>(a)], cb = code[static_cast<std::size_t>(b)];
+    return ca != cb ? ca < cb : a < b;
+  });
+  return order;
+}
+
+void sort_colours(std::vector<std::vector<Index>>& colours, const std::vector<Index>& key) {
+  for (auto& col : colours)
+    std::stable_sort(col.begin(), col.end(), [&](Index a, Index b) {
+      return key[static_cast<std::size_t>(a)] < key[static_cast<std::size_t>(b)];
+    });
+}
+
 }  // namespace inflatable::solve

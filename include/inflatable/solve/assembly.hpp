@@ -16,6 +16,15 @@ namespace inflatable::solve {
 // they scatter in parallel without races. Deterministic; no limit on the number of colours.
 std::vector<std::vector<Index>> colour_elements(const std::vector<int>& nodes, int k, Index num_nodes);
 
+// Spatial (Morton, Z-curve) order of 2D points: a permutation of 0..n-1, ties by index. Numbering the nodes
+// of a mesh in this order and sorting each colour by a spatial key (sort_colours) makes the static halves of a
+// colour loop touch disjoint memory; in the mesher's vertex order the two threads' writes share cache lines
+// all over the arrays, and the gradient and Hessian loops did not run any faster on two threads than on one.
+std::vector<Index> spatial_order(const MatX2& points);
+
+// Stable-sorts the elements of every colour by key[element].
+void sort_colours(std::vector<std::vector<Index>>& colours, const std::vector<Index>& key);
+
 // H <- V max(Lambda, 0) V^T (the nearest PSD matrix in the Frobenius norm); unchanged if already PSD.
 template <int N>
 void project_psd(Eigen::Matrix<double, N, N>& H) {
@@ -25,8 +34,9 @@ void project_psd(Eigen::Matrix<double, N, N>& H) {
   H = es.eigenvectors() * lam.cwiseMax(0.0).asDiagonal() * es.eigenvectors().transpose();
 }
 
-// Neumaier-compensated sum.
-struct CompensatedSum {
+// Neumaier-compensated sum. Aligned to a cache line: per-thread partial sums (a vector of these) would
+// otherwise share one line and make the threads' updates serialize.
+struct alignas(64) CompensatedSum {
   double sum = 0, c = 0;
   void add(double v) {
     const double t = sum + v;

@@ -1,0 +1,152 @@
+// Assembly helpers: element colouring, the spatial order, colour sorting, the grouped parallel loop, and the
+// sheet assembler's independence of the thread count.
+#include <catch2/catch.hpp>
+#include <omp.h>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+#include "inflatable/core/parallel.hpp"
+#include "inflatable/sheet/inflatable_sheet.hpp"
+#include "inflatable/solve/assembly.hpp"
+#include "../support/structured_sheets.hpp"
+
+using namespace inflatable;
+
+namespace {
+// Restores the OpenMP thread count when a test section ends.
+struct ThreadCount {
+  int saved = omp_get_max_threads();
+  explicit ThreadCount(int n) { omp_set_num_threads(n); }
+  ~ThreadCount() { omp_set_num_threads(saved); }
+};
+
+// Points of an nx x ny grid, shuffled.
+MatX2 shuffled_grid(int nx, int ny, unsigned seed) {
+  std::vector<Vec2> p;
+  for (int j = 0; j < ny; ++j)
+    for (int i = 0; i < nx; ++i) p.emplace_back(i, j);
+  std::shuffle(p.begin(), p.end(), std::mt19937(seed));
+  MatX2 P(static_cast<Index>(p.size()), 2);
+  for (std::size_t k = 0; k < p.size(); ++k) P.row(static_cast<Index>(k)) = p[k].transpose();
+  return P;
+}
+
+double mean_step(const MatX2& P, const std::vector<Index>& order) {
+  double s = 0;
+  for (std::size_t k = 1; k < order.size(); ++k) s += (P.row(order[k]) - P.row(order[k - 1])).norm();
+  return s / static_cast<double>(order.size() - 1);
+}
+}  // namespace
+
+TEST_CASE("colour_elements: colours share no node and cover every element once", "[assembly]") {
+  const sheet::SheetMesh m = testing::straight_channels(3, 2.0, 0.5, 6.0, 0.4, 3);
+  std::vector<int> nodes;
+  for (Index f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) nodes.push_back(m.F(f, k));
+  const auto colours = solve::colour_elements(nodes, 3, m.num_vertices());
+  std::vector<int> seen(static_cast<std::size_t>(m.num_faces()), 0);
+  for (const auto& col : colours) {
+    std::vector<char> used(static_cast<std::size_t>(m.num_vertices()), 0);
+    for (Index e : col) {
+      ++seen[static_cast<std::size_t>(e)];
+      for (int k = 0; k < 3; ++k) {
+        CHECK_FALSE(used[static_cast<std::size_t>(nodes[3 * e + k])]);
+        used[static_cast<std::size_t>(nodes[3 * e + k])] = 1;
+      }
+    }
+  }
+  CHECK(std::all_of(seen.begin(), seen.end(), [](int c) { return c == 1; }));
+}
+
+TEST_CASE("spatial_order: a permutation that walks a shuffled grid in short steps", "[assembly]") {
+  const MatX2 P = shuffled_grid(64, 40, 3);
+  const std::vector<Index> order = solve::spatial_order(P);
+  std::vector<Index> sorted = order;
+  std::sort(sorted.begin(), sorted.end());
+  std::vector<Index> iota(sorted.size());
+  std::iota(iota.begin(), iota.end(), Index(0));
+  REQUIRE(sorted == iota);
+  std::vector<Index> identity = iota;
+  const double shuffled = mean_step(P, identity), spatial = mean_step(P, order);
+  INFO("mean step: file order " << shuffled << ", spatial order " << spatial);
+  // A Z-curve over a grid of spacing 1 steps by 1 mostly, with rare jumps between quadrants.
+  CHECK(spatial < 2.0);
+  CHECK(shuffled > 10.0);
+  // Equal points keep their index order; an empty set is fine.
+  MatX2 same = MatX2::Zero(5, 2);
+  CHECK(solve::spatial_order(same) == std::vector<Index>{0, 1, 2, 3, 4});
+  CHECK(solve::spatial_order(MatX2(0, 2)).empty());
+}
+
+TEST_CASE("sort_colours: every colour sorted by its key, ties in their old order", "[assembly]") {
+  std::vector<std::vector<Index>> colours{{4, 1, 3}, {0, 5, 2}};
+  const std::vector<Index> key{2, 9, 2, 0, 5, 1};
+  solve::sort_colours(colours, key);
+  CHECK(colours[0] == std::vector<Index>{3, 4, 1});
+  CHECK(colours[1] == std::vector<Index>{5, 0, 2});
+}
+
+TEST_CASE("parallel_for_groups: groups run in order, items once, first exception rethrown", "[assembly]") {
+  ThreadCount threads(2);
+  const Index n = 5000;
+  std::vector<std::vector<Index>> groups(3);
+  for (Index i = 0; i < 3 * n; ++i) groups[static_cast<std::size_t>(i / n)].push_back(i);
+  std::vector<int> value(static_cast<std::size_t>(3 * n), 0), visits(value.size(), 0);
+  // Item i of group g > 0 reads what group g - 1 wrote at i - n: the barrier between groups makes it
+  // visible, and a reversed item order inside the group does not matter.
+  std::reverse(groups[1].begin(), groups[1].end());
+  parallel_for_groups(groups, [&](Index i) {
+    ++visits[static_cast<std::size_t>(i)];
+    value[static_cast<std::size_t>(i)] = i < n ? 1 : value[static_cast<std::size_t>(i - n)] + 1;
+  });
+  CHECK(std::all_of(visits.begin(), visits.end(), [](int v) { return v == 1; }));
+  for (Index i = 0; i < 3 * n; ++i) CHECK(value[static_cast<std::size_t>(i)] == 1 + i / n);
+
+  std::vector<int> after(static_cast<std::size_t>(n), 0);
+  CHECK_THROWS_WITH(parallel_for_groups(groups,
+                                        [&](Index i) {
+                                          if (i == 17) throw std::runtime_error("item 17");
+                                          if (i >= 2 * n) after[static_cast<std::size_t>(i - 2 * n)] = 1;
+                                        }),
+                    "item 17");
+  // The groups after the failing one were skipped.
+  CHECK(std::count(after.begin(), after.end(), 1) == 0);
+  parallel_for_groups(std::vector<std::vector<Index>>{}, [](Index) {});  // no groups: no-op
+}
+
+TEST_CASE("sheet assembly: gradient and Hessian are bit-identical on one and two threads", "[assembly][sheet]") {
+  const sheet::SheetMesh m = testing::straight_channels(3, 2.0, 0.6, 8.0, 0.3, 3);
+  sheet::SheetPhysics ph;
+  ph.pressure = 0.2;
+  ph.compression_eps = 1e-4;
+  ph.bending_stiffness = 0.01;
+  sheet::InflatableSheet s(m, ph);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> U(-1, 1);
+  VecX x = s.flat_state();
+  for (Index i = 0; i < x.size(); ++i) x[i] += (i % 3 == 2 ? 0.4 : 0.05) * U(rng);
+  auto evaluate = [&](int nthreads, VecX& g, std::vector<double>& h, std::vector<double>& hp, double& e) {
+    ThreadCount threads(nthreads);
+    e = s.energy(x).total();
+    s.gradient(x, g);
+    h.assign(static_cast<std::size_t>(s.hessian_pattern().nnz()), 0.0);
+    hp = h;
+    s.hessian(x, h);
+    s.hessian(x, hp, 1.0, true);
+  };
+  VecX g1, g2;
+  std::vector<double> h1, h2, hp1, hp2;
+  double e1 = 0, e2 = 0;
+  evaluate(1, g1, h1, hp1, e1);
+  evaluate(2, g2, h2, hp2, e2);
+  CHECK(g1.norm() > 0);
+  CHECK((g1 - g2).cwiseAbs().maxCoeff() == 0.0);
+  CHECK(h1 == h2);
+  CHECK(hp1 == hp2);
+  // The energy's per-thread compensated sums differ in grouping only.
+  CHECK(e1 == Approx(e2).epsilon(1e-14));
+}
