@@ -72,12 +72,8 @@ void InflatableSheet::build_topology() {
   // Nodes numbered in a spatial order of the rest vertices, top and bottom node of a vertex side by side
   // (see solve::spatial_order: the colour loops only run in parallel when neighbouring elements also sit
   // side by side in memory).
-  const std::vector<Index> order = solve::spatial_order(mesh_.V);
-  std::vector<Index> rank(static_cast<std::size_t>(n));
   int next = 0;
-  for (Index i = 0; i < n; ++i) {
-    const Index v = order[static_cast<std::size_t>(i)];
-    rank[static_cast<std::size_t>(v)] = i;
+  for (Index v : solve::spatial_order(mesh_.V)) {
     top_[v] = next++;
     bottom_[v] = mesh_.fused[v] ? top_[v] : next++;
   }
@@ -96,14 +92,7 @@ void InflatableSheet::build_topology() {
       elem_nodes_[3 * (m + f) + k] = bottom_[mesh_.F(f, k)];
     }
   colours_ = colour_elements(elem_nodes_, 3, num_nodes_);
-  {
-    // Inside a colour, elements in the spatial order (the top and bottom copy of a face together).
-    std::vector<Index> key(static_cast<std::size_t>(2 * m));
-    for (Index f = 0; f < m; ++f)
-      key[static_cast<std::size_t>(f)] = key[static_cast<std::size_t>(m + f)] =
-          std::min({rank[mesh_.F(f, 0)], rank[mesh_.F(f, 1)], rank[mesh_.F(f, 2)]});
-    solve::sort_colours(colours_, key);
-  }
+  solve::sort_colours(colours_, elem_nodes_, 3);  // inside a colour, elements in the spatial order
   build_hinges();
   scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, kHingeNodes}});
 
@@ -186,10 +175,7 @@ void InflatableSheet::build_hinges() {
     for (int n : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)}) hinge_nodes_.push_back(n);
   }
   hinge_colours_ = colour_elements(hinge_nodes_, kHingeNodes, num_nodes_);
-  std::vector<Index> key(hinge_nodes_.size() / kHingeNodes);
-  for (std::size_t h = 0; h < key.size(); ++h)
-    key[h] = *std::min_element(&hinge_nodes_[kHingeNodes * h], &hinge_nodes_[kHingeNodes * h] + kHingeNodes);
-  solve::sort_colours(hinge_colours_, key);
+  solve::sort_colours(hinge_colours_, hinge_nodes_, kHingeNodes);
 }
 
 void InflatableSheet::update_hinge_stiffness() {

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cstdint>
+#include <limits>
+#include <numeric>
 
 #include "inflatable/core/error.hpp"
 
@@ -43,7 +45,7 @@ std::vector<std::vector<Index>> colour_elements(const std::vector<int>& nodes, i
 std::vector<Index> spatial_order(const MatX2& points) {
   const Index n = points.rows();
   std::vector<Index> order(static_cast<std::size_t>(n));
-  for (Index i = 0; i < n; ++i) order[static_cast<std::size_t>(i)] = i;
+  std::iota(order.begin(), order.end(), Index(0));
   if (n == 0) return order;
   const Eigen::RowVector2d lo = points.colwise().minCoeff(), hi = points.colwise().maxCoeff();
   const double ext = std::max((hi - lo).maxCoeff(), 1e-300);
@@ -70,11 +72,17 @@ std::vector<Index> spatial_order(const MatX2& points) {
   return order;
 }
 
-void sort_colours(std::vector<std::vector<Index>>& colours, const std::vector<Index>& key) {
+void sort_colours(std::vector<std::vector<Index>>& colours, const std::vector<int>& nodes, int k) {
+  auto first_node = [&](Index e) {
+    int lo = std::numeric_limits<int>::max();
+    for (int a = 0; a < k; ++a) {
+      const int v = nodes[static_cast<std::size_t>(k * e + a)];
+      if (v >= 0) lo = std::min(lo, v);
+    }
+    return lo;
+  };
   for (auto& col : colours)
-    std::stable_sort(col.begin(), col.end(), [&](Index a, Index b) {
-      return key[static_cast<std::size_t>(a)] < key[static_cast<std::size_t>(b)];
-    });
+    std::stable_sort(col.begin(), col.end(), [&](Index a, Index b) { return first_node(a) < first_node(b); });
 }
 
 }  // namespace inflatable::solve

@@ -82,12 +82,13 @@ TEST_CASE("spatial_order: a permutation that walks a shuffled grid in short step
   CHECK(solve::spatial_order(MatX2(0, 2)).empty());
 }
 
-TEST_CASE("sort_colours: every colour sorted by its key, ties in their old order", "[assembly]") {
-  std::vector<std::vector<Index>> colours{{4, 1, 3}, {0, 5, 2}};
-  const std::vector<Index> key{2, 9, 2, 0, 5, 1};
-  solve::sort_colours(colours, key);
-  CHECK(colours[0] == std::vector<Index>{3, 4, 1});
-  CHECK(colours[1] == std::vector<Index>{5, 0, 2});
+TEST_CASE("sort_colours: every colour sorted by its smallest node, ties in their old order", "[assembly]") {
+  // Elements of 2 node slots (-1 = absent): smallest nodes 7, 3, 3, 0, 5, 1.
+  const std::vector<int> nodes{7, 9, 3, -1, 8, 3, 0, 4, 5, 6, 2, 1};
+  std::vector<std::vector<Index>> colours{{4, 1, 2}, {0, 5, 3}};
+  solve::sort_colours(colours, nodes, 2);
+  CHECK(colours[0] == std::vector<Index>{1, 2, 4});
+  CHECK(colours[1] == std::vector<Index>{3, 5, 0});
 }
 
 TEST_CASE("parallel_for_groups: groups run in order, items once, first exception rethrown", "[assembly]") {

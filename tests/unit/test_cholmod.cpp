@@ -58,6 +58,13 @@ void weighted_grid(int m, double c, SparsityPattern& pat, std::vector<double>& v
   for (Index j = 0; j < pat.n; ++j) val[static_cast<std::size_t>(pat.col_ptr[j + 1] - 1)] = diag[static_cast<std::size_t>(j)];
 }
 
+// A right-hand side without structure (any misplaced entry of a solve shows in the residual).
+VecX scrambled_rhs(Index n) {
+  VecX b(n);
+  for (Index i = 0; i < n; ++i) b[i] = std::cos(0.11 * static_cast<double>(i * i)) + 0.2;
+  return b;
+}
+
 // Factorizes A + shift I and solves for b from one thread of a parallel region; false if not definite.
 bool solve_in_parallel_region(CholmodSolver& s, const std::vector<double>& val, double shift, const VecX& b, VecX& x) {
   bool ok = false;
@@ -131,8 +138,7 @@ TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under ever
   SparsityPattern pat;
   std::vector<double> val;
   weighted_grid(40, 1e-2, pat, val);
-  VecX b(pat.n);
-  for (Index i = 0; i < pat.n; ++i) b[i] = std::cos(0.11 * static_cast<double>(i * i)) + 0.2;
+  const VecX b = scrambled_rhs(pat.n);
   for (auto ord : {CholmodSolver::Ordering::Auto, CholmodSolver::Ordering::Amd, CholmodSolver::Ordering::Metis,
                    CholmodSolver::Ordering::Nesdis}) {
     CholmodSolver plain(ord), pre(ord);
@@ -165,8 +171,7 @@ TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and 
   SparsityPattern pat;
   std::vector<double> val;
   weighted_grid(150, 1e-3, pat, val);
-  VecX b(pat.n);
-  for (Index i = 0; i < pat.n; ++i) b[i] = std::cos(0.11 * static_cast<double>(i * i)) + 0.2;
+  const VecX b = scrambled_rhs(pat.n);
   CholmodSolver whole, split;
   whole.set_split(false);
   whole.analyze(pat);

@@ -22,8 +22,8 @@ std::vector<std::vector<Index>> colour_elements(const std::vector<int>& nodes, i
 // all over the arrays, and the gradient and Hessian loops did not run any faster on two threads than on one.
 std::vector<Index> spatial_order(const MatX2& points);
 
-// Stable-sorts the elements of every colour by key[element].
-void sort_colours(std::vector<std::vector<Index>>& colours, const std::vector<Index>& key);
+// Stable-sorts the elements of every colour (of colour_elements(nodes, k, ...)) by their smallest node.
+void sort_colours(std::vector<std::vector<Index>>& colours, const std::vector<int>& nodes, int k);
 
 // H <- V max(Lambda, 0) V^T (the nearest PSD matrix in the Frobenius norm); unchanged if already PSD.
 template <int N>
