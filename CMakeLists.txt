@@ -70,6 +70,11 @@ target_link_libraries(inflatable PRIVATE inflatable_core CLI11::CLI11)
 inflatable_warnings(inflatable)
 install(TARGETS inflatable RUNTIME DESTINATION bin)
 
+# ---- benchmark helper (scripts/bench-assembly; not part of ctest) --------------------------------------
+add_executable(inflatable_bench_assembly ${CMAKE_CURRENT_SOURCE_DIR}/scripts/bench_assembly.cpp)
+target_link_libraries(inflatable_bench_assembly PRIVATE inflatable_core)
+inflatable_warnings(inflatable_bench_assembly)
+
 # ---- tests ---------------------------------------------------------------------------------------------
 if(INFLATABLE_BUILD_TESTS)
   find_package(Catch2 2 REQUIRED)
