@@ -62,7 +62,7 @@ double hinge_stiffness(double bending_stiffness, double rest_edge_length, double
   return 0.5 * bending_stiffness * rest_edge_length * rest_edge_length / rest_area_sum;
 }
 
-double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hess) {
+double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hess, bool gauss_newton) {
   static constexpr int top[4] = {0, 1, 2, 3}, bot[4] = {0, 1, 4, 5};
   Mat34 XT, XB;
   for (int k = 0; k < 4; ++k) {
@@ -74,8 +74,9 @@ double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hes
   Mat12 HT, HB;
   // Wrapped to [-pi, pi]: at a zero-width fusing curve between two round tubes each sheet folds by
   // nearly pi, theta_top ~ pi and theta_bottom ~ -pi, and either may wrap across +-pi; their sum does not.
-  const double s = std::remainder(dihedral_angle(XT, deriv ? &gT : nullptr, hess ? &HT : nullptr) +
-                                      dihedral_angle(XB, deriv ? &gB : nullptr, hess ? &HB : nullptr),
+  const bool second = hess && !gauss_newton;
+  const double s = std::remainder(dihedral_angle(XT, deriv ? &gT : nullptr, second ? &HT : nullptr) +
+                                      dihedral_angle(XB, deriv ? &gB : nullptr, second ? &HB : nullptr),
                                   2 * M_PI);
   if (!deriv) return kappa * s * s;
   Vec18 g = Vec18::Zero();
@@ -84,7 +85,8 @@ double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hes
     g.segment<3>(3 * bot[k]) += gB.segment<3>(3 * k);
   }
   if (grad) *grad = 2 * kappa * s * g;
-  if (hess) {
+  if (hess && gauss_newton) *hess = 2 * kappa * g * g.transpose();
+  if (second) {
     Mat18 H = Mat18::Zero();
     for (int a = 0; a < 4; ++a)
       for (int b = 0; b < 4; ++b) {

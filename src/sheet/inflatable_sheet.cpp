@@ -18,7 +18,6 @@ namespace inflatable::sheet {
 
 using solve::colour_elements;
 using solve::CompensatedSum;
-using solve::project_psd;
 
 double channel_width_estimate(const SheetMesh& mesh) {
   // Outline of the channels: every edge of a tube face whose two corners are fused lies on a fusing curve,
@@ -358,8 +357,7 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
   });
   parallel_for_groups(hinge_colours_, [&](Index h) {
     Mat18 Hh;
-    crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh);
-    if (project) project_psd(Hh);
+    crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh, project);
     Hh *= scale;
     scatter_.scatter<kHingeNodes>(1, h, Hh, &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)], values.data());
   });

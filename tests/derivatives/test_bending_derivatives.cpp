@@ -1,6 +1,7 @@
 // Hinge bending element: dihedral angle against a direct construction, FD gradient and Hessian of the
 // angle and the energy (random, nearly flat and strongly folded hinges), rigid-motion invariance, and the
 // continuum limit on a cylinder.
+#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <catch2/catch.hpp>
 #include <cmath>
@@ -154,5 +155,19 @@ TEST_CASE("crease pair: zero for mirror-symmetric sheets, FD gradient and Hessia
     check_gradient(e, flat6(Z), g, opt);
     opt.label = "crease pair Hessian";
     check_hessian(eg, flat6(Z), H, opt);
+    // Gauss-Newton Hessian (the projected one): 2 kappa g g^T with g = grad / (2 kappa s), positive
+    // semi-definite of rank 1, and the exact Hessian wherever the angle sum s vanishes.
+    Mat18 Hgn;
+    Vec18 g2;
+    CHECK(crease_pair_element(Z, kappa, &g2, &Hgn, true) == Approx(crease_pair_element(Z, kappa, nullptr, nullptr)));
+    CHECK((g2 - g).norm() == Approx(0).margin(1e-14));
+    const double s = std::sqrt(crease_pair_element(Z, kappa, nullptr, nullptr) / kappa);
+    CHECK((Hgn - g * g.transpose() / (2 * kappa * s * s)).norm() <= 1e-10 * Hgn.norm());
+    CHECK(Eigen::SelfAdjointEigenSolver<Mat18>(Hgn).eigenvalues().minCoeff() >= -1e-12 * Hgn.norm());
+    Mat18 Hx, Hs;
+    crease_pair_element(X, kappa, nullptr, &Hx);
+    crease_pair_element(X, kappa, nullptr, &Hs, true);
+    CHECK(Hx.norm() > 0);
+    CHECK((Hs - Hx).norm() <= 1e-12 * Hx.norm());
   }
 }

@@ -41,10 +41,12 @@ double hinge_stiffness(double bending_stiffness, double rest_edge_length, double
 // and fusing curves without stiffening the tubes; inside a wall (all corners fused) it is 4 kappa theta^2,
 // plain bending that keeps the wall flat. Gradient 2 kappa s g, Hessian 2 kappa (g g^T + s H) with s the
 // angle sum, g and H the sums of the two dihedral derivatives (indefinite in general; Newton's shift or
-// the element projection handles it).
+// the element projection handles it). gauss_newton: *hess is the positive semi-definite Gauss-Newton part
+// 2 kappa g g^T instead (what the projected Hessian uses: at the walls the angle sum s is close to 0, so it
+// is close to the exact Hessian there, and it costs no 18 x 18 eigen-decomposition).
 using Vec18 = Eigen::Matrix<double, 18, 1>;
 using Mat18 = Eigen::Matrix<double, 18, 18>;
 using Mat36 = Eigen::Matrix<double, 3, 6>;
-double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hess);
+double crease_pair_element(const Mat36& X, double kappa, Vec18* grad, Mat18* hess, bool gauss_newton = false);
 
 }  // namespace inflatable::sheet

@@ -88,8 +88,8 @@ class InflatableSheet {
   void gradient(const VecX& x, VecX& g) const;
   const solve::SparsityPattern& hessian_pattern() const { return scatter_.pattern(); }
   // project: every membrane and bending element Hessian is made positive semi-definite (membranes in the
-  // density's coordinates, see membrane_element; bending hinges by clamping the element's negative
-  // eigenvalues to 0); the pressure and attraction terms stay exact.
+  // density's coordinates, see membrane_element; crease pairs by their Gauss-Newton part, see
+  // crease_pair_element); the pressure and attraction terms stay exact.
   void hessian(const VecX& x, std::vector<double>& values, double scale = 1.0, bool project = false) const;
 
   // Enclosed tube volume V (mm^3) and the per-face principal stretches / tension states of sheet s.
