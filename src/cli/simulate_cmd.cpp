@@ -228,6 +228,7 @@ int run(const SimulateArgs& a) {
                  {"grad_norm", r.report.grad_norm},
                  {"energy_nondimensional", r.report.energy},
                  {"shifted_iterations", r.report.shifted_iterations},
+                 {"projected_fallback_iterations", r.report.fallback_iterations},
                  {"factorizations", r.report.factorizations},
                  {"backtracks", r.report.backtracks},
                  {"gradient_descent_steps", r.report.gd_steps},

@@ -119,39 +119,51 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       break;
     }
     // Hessian at the iterate, factorized with an adaptive shift.
-    Stopwatch th;
-    std::fill(full_values_.begin(), full_values_.end(), 0.0);
-    problem_.hessian(full_values_);
-    for (std::size_t k = 0; k < value_map_.size(); ++k) reduced_values_[k] = full_values_[value_map_[k]];
-    rep.t_hessian += th.seconds();
+    auto assemble = [&] {
+      Stopwatch th;
+      std::fill(full_values_.begin(), full_values_.end(), 0.0);
+      problem_.hessian(full_values_);
+      for (std::size_t k = 0; k < value_map_.size(); ++k) reduced_values_[k] = full_values_[value_map_[k]];
+      rep.t_hessian += th.seconds();
+    };
+    assemble();
     double scale = 0;
     for (Index p : diag_pos_) scale = std::max(scale, std::abs(reduced_values_[p]));
     if (!(scale > 0) || !std::isfinite(scale)) scale = 1.0;
     double tau = 0;
-    bool ok = false;
-    Stopwatch tf;
+    bool ok = false, fell_back = false;
     for (;;) {
+      Stopwatch tf;
       ++rep.factorizations;
       ok = cholmod_.factorize(reduced_values_, tau * scale);
+      rep.t_factorize += tf.seconds();
       if (ok) break;
+      if (tau == 0 && !project && !fell_back && options_.adaptive_projection && options_.projected_fallback) {
+        // The exact phase's Hessian is indefinite: this iteration takes the projected one instead.
+        fell_back = true;
+        problem_.set_hessian_projection(true);
+        assemble();
+        problem_.set_hessian_projection(false);
+        continue;
+      }
       tau = std::max(4 * tau, beta_);
       if (tau > options_.tau_max) break;
     }
-    rep.t_factorize += tf.seconds();
     last_shift_ = tau * scale;
     rep.last_tau = tau;
     if (!ok) {
       rep.status = NewtonStatus::ShiftDiverged;
       break;
     }
-    rep.hessian_pd = (tau <= options_.pd_tolerance);
+    rep.hessian_pd = (tau <= options_.pd_tolerance) && !fell_back;
+    rep.fallback_iterations += fell_back ? 1 : 0;
     if (tau > 0) {
       ++rep.shifted_iterations;
       beta_ = std::max(tau / 2, options_.beta_min);
     }
     if (options_.adaptive_projection) {
       // Exact Hessian indefinite -> count; projected Hessian PD -> count towards switching off.
-      if (tau == 0) {
+      if (tau == 0 && !fell_back) {
         ++pd_streak;
         indef_streak = 0;
       } else {

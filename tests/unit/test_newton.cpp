@@ -1,5 +1,5 @@
 // The generic Newton solver on small closed-form problems: quadratic convergence on a quadratic, the
-// optional energy-stall test of flat valleys, and fixed variables.
+// optional energy-stall test of flat valleys, fixed variables, and the adaptive projection's fallback.
 #include <catch2/catch.hpp>
 #include <cmath>
 
@@ -42,7 +42,73 @@ class SeparablePower : public Problem {
   VecX x_;
   SparsityPattern pat_;
 };
+// E(x) = 1 - cos(x) in one variable: its exact Hessian cos(x) is negative for |x| > pi/2; the "projected"
+// one is |cos(x)| + 1e-3. Records the projection flag of every Hessian call.
+class Cosine : public Problem {
+ public:
+  Cosine() {
+    pat_.n = 1;
+    pat_.col_ptr = {0, 1};
+    pat_.row_idx = {0};
+  }
+  Index num_vars() const override { return 1; }
+  void set_vars(const VecX& x) override { x_ = x[0]; }
+  double energy() override { return 1.0 - std::cos(x_); }
+  void gradient(VecX& g) override {
+    g.resize(1);
+    g[0] = std::sin(x_);
+  }
+  const SparsityPattern& hessian_pattern() override { return pat_; }
+  void hessian(std::vector<double>& v) override {
+    v.assign(1, project_ ? std::abs(std::cos(x_)) + 1e-3 : std::cos(x_));
+    calls.push_back(project_);
+  }
+  void set_hessian_projection(bool project) override { project_ = project; }
+  std::vector<bool> calls;
+
+ private:
+  double x_ = 0;
+  bool project_ = false;
+  SparsityPattern pat_;
+};
 }  // namespace
+
+TEST_CASE("Adaptive projection: an indefinite exact Hessian falls back to the projected one", "[solve][unit]") {
+  // From x = 3 the projected steps (-sin x / (|cos x| + 1e-3)) creep towards 0 through the region where
+  // cos x < 0. With project_off_after = 0 every iteration after the first is in the exact phase.
+  NewtonOptions o;
+  o.grad_tol = 1e-12;
+  o.adaptive_projection = true;
+  o.project_off_after = 0;
+  o.project_on_after = 1000;
+  for (const bool fallback : {true, false}) {
+    Cosine c;
+    o.projected_fallback = fallback;
+    VecX x(1);
+    x << 3.0;
+    const NewtonReport r = NewtonSolver(c, o).solve(x);
+    INFO("projected_fallback " << fallback);
+    CHECK(r.status == NewtonStatus::Converged);
+    CHECK(std::abs(std::remainder(x[0], 2 * M_PI)) < 1e-10);  // a minimum (the shifted path may reach 2 pi)
+    CHECK(r.hessian_pd);
+    REQUIRE(r.history.size() >= 2);
+    REQUIRE(c.calls.size() >= 3);
+    CHECK(c.calls[0]);        // iteration 0: projected
+    CHECK_FALSE(c.calls[1]);  // iteration 1: exact, cos(x) < 0
+    if (fallback) {
+      CHECK(c.calls[2]);  // ... replaced by the projected Hessian in the same iteration, unshifted
+      CHECK(r.history[1].tau == 0.0);
+      CHECK(r.fallback_iterations >= 1);
+      CHECK(r.shifted_iterations == 0);
+    } else {
+      CHECK(r.history[1].tau > 0.0);  // ... shifted instead
+      CHECK(r.fallback_iterations == 0);
+      CHECK(r.shifted_iterations >= 1);
+    }
+    // A fallback iteration never counts as positive definite: the solve ends on an exact, unshifted Hessian.
+    CHECK_FALSE(c.calls.back());
+  }
+}
 
 TEST_CASE("Newton solves a quadratic in one step and keeps fixed variables", "[solve][unit]") {
   SeparablePower q(3, 2, 0.0);

@@ -60,9 +60,15 @@ struct NewtonOptions {
   int gd_fallback_steps = 3;
   // Hessian projection control (flatten): start projected, switch to exact after `project_off_after`
   // consecutive positive-definite iterations, back on after `project_on_after` indefinite ones.
+  // In the exact phase, an exact Hessian whose unshifted factorization fails is replaced by the projected
+  // one for that iteration (shifted in turn only if that fails too), when projected_fallback is set: the
+  // identity shift that would make the exact Hessian definite is sized by its most negative local mode and
+  // damps every soft mode with it, so its steps are tiny. Such an iteration counts as indefinite (towards
+  // project_on_after, and never as positive definite for convergence).
   bool adaptive_projection = false;
   int project_off_after = 15;
   int project_on_after = 5;
+  bool projected_fallback = true;
   CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
   int blas_threads = 0;  // threads inside CHOLMOD, 0 = automatic (CholmodSolver::set_blas_threads)
   bool split_factorization = true;  // CholmodSolver::set_split
@@ -85,6 +91,7 @@ struct NewtonReport {
   bool hessian_pd = false;     // last factorization needed no shift
   bool converged_on_energy = false;  // Converged by the energy_rtol test (not by grad_tol)
   int shifted_iterations = 0;  // iterations that needed tau > 0
+  int fallback_iterations = 0;  // exact-phase iterations that took the projected Hessian (projected_fallback)
   int factorizations = 0;      // numeric factorizations (including failed attempts)
   int backtracks = 0, gd_steps = 0;
   double last_tau = 0;
