@@ -148,8 +148,9 @@ int run(const SimulateArgs& a) {
 
   // --- solve --------------------------------------------------------------------------------------------
   auto progress = [&](const solve::NewtonIteration& it) {
-    spdlog::info("newton {:4d}  energy {: .10e}  |g| {:.3e}  tau {:.1e}  step {:.3e}{}", it.iteration, it.energy,
-                 it.grad_norm, it.tau, it.step_length, it.gradient_descent ? "  (gradient descent)" : "");
+    spdlog::info("newton {:4d}  energy {: .10e}  |g| {:.3e}  tau {:.1e}  step {:.3e}{}{}", it.iteration, it.energy,
+                 it.grad_norm, it.tau, it.step_length, it.projected_fallback ? "  (projected fallback)" : "",
+                 it.gradient_descent ? "  (gradient descent)" : "");
   };
   simulate::SimulateResult r = simulate::run_simulate(in, cfg, progress);
   const bool converged = r.report.status == solve::NewtonStatus::Converged;
@@ -237,13 +238,14 @@ int run(const SimulateArgs& a) {
                  {"factor_split_separator", r.report.split_separator}};
   {
     Json h = {{"energy", Json::array()}, {"grad_norm", Json::array()}, {"tau", Json::array()}, {"alpha", Json::array()},
-              {"step_max_mm", Json::array()}};
+              {"step_max_mm", Json::array()}, {"projected_fallback", Json::array()}};
     for (const auto& it : r.report.history) {
       h["step_max_mm"].push_back(it.step_max * r.length_scale_mm);
       h["energy"].push_back(it.energy);
       h["grad_norm"].push_back(it.grad_norm);
       h["tau"].push_back(it.tau);
       h["alpha"].push_back(it.alpha);
+      h["projected_fallback"].push_back(it.projected_fallback);
     }
     j["newton"]["history"] = h;
   }

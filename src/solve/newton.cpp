@@ -144,6 +144,9 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
         problem_.set_hessian_projection(true);
         assemble();
         problem_.set_hessian_projection(false);
+        scale = 0;  // a shift of the projected Hessian, if it is needed, is sized by its own diagonal
+        for (Index p : diag_pos_) scale = std::max(scale, std::abs(reduced_values_[p]));
+        if (!(scale > 0) || !std::isfinite(scale)) scale = 1.0;
         continue;
       }
       tau = std::max(4 * tau, beta_);
@@ -242,7 +245,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     }
     x = x_trial;  // the state of the problem is at x_trial = x
     E = E_new;
-    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, alpha * d.cwiseAbs().maxCoeff(), gd};
+    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, alpha * d.cwiseAbs().maxCoeff(), gd, fell_back};
     rep.history.push_back(rec);
     if (on_iteration) on_iteration(rec);
   }

@@ -107,7 +107,29 @@ TEST_CASE("Adaptive projection: an indefinite exact Hessian falls back to the pr
     }
     // A fallback iteration never counts as positive definite: the solve ends on an exact, unshifted Hessian.
     CHECK_FALSE(c.calls.back());
+    for (std::size_t k = 0; k < r.history.size(); ++k) CHECK(r.history[k].projected_fallback == (fallback && k >= 1 && k <= 3));
   }
+}
+
+TEST_CASE("Adaptive projection: fallback iterations count as indefinite", "[solve][unit]") {
+  // The iterates are x = 3, 2.86, 2.56, 1.91 (cos x < 0), then -0.92. With project_on_after = 2 the two
+  // fallbacks of iterations 1 and 2 switch the projection back on, so iteration 3 assembles the projected
+  // Hessian directly (were fallbacks counted as positive definite, it would try the exact one first).
+  NewtonOptions o;
+  o.grad_tol = 1e-12;
+  o.adaptive_projection = true;
+  o.project_off_after = 0;
+  o.project_on_after = 2;
+  Cosine c;
+  VecX x(1);
+  x << 3.0;
+  const NewtonReport r = NewtonSolver(c, o).solve(x);
+  CHECK(r.status == NewtonStatus::Converged);
+  CHECK(std::abs(x[0]) < 1e-10);
+  REQUIRE(c.calls.size() >= 7);
+  const std::vector<bool> head(c.calls.begin(), c.calls.begin() + 7);
+  CHECK(head == std::vector<bool>{true, false, true, false, true, true, false});
+  CHECK(r.fallback_iterations == 2);
 }
 
 TEST_CASE("Newton solves a quadratic in one step and keeps fixed variables", "[solve][unit]") {

@@ -6,9 +6,14 @@
 // adaptive beta that persists across iterations and solves) until the factorization succeeds; s scales
 // the shift to the Hessian's magnitude (largest absolute diagonal entry). The step is accepted by Armijo
 // backtracking (c1, halving); when backtracking fails, a few gradient-descent steps (same length as the
-// Newton step) are tried before the solve stops with LineSearchFailed.
+// Newton step) are tried before the solve stops with LineSearchFailed. With the adaptive projection
+// (adaptive_projection) the Hessian is each element's positive semi-definite part until the exact one has
+// been needed, and in the exact phase an indefinite exact Hessian is replaced by the projected one for that
+// iteration before any shift (projected_fallback).
 // Convergence requires ||g_free|| <= grad_tol (or, when enabled, an energy that stalled: energy_rtol) AND a
-// positive-definite (unshifted) Hessian at the final iterate; the factorization kept afterwards is the one at the returned iterate (for adjoint solves).
+// positive-definite (unshifted, not a projected fallback) Hessian at the final iterate; the factorization kept
+// afterwards is the one at the returned iterate (for adjoint solves): on convergence that of the Hessian the
+// solve ended with (exact in the exact phase), on other exits possibly a shifted or a projected-fallback one.
 // The solver never prints-and-continues: every way out is a NewtonStatus the caller must handle.
 #pragma once
 #include <functional>
@@ -58,7 +63,7 @@ struct NewtonOptions {
   double armijo_c1 = 1e-2;
   int max_backtracks = 25;
   int gd_fallback_steps = 3;
-  // Hessian projection control (flatten): start projected, switch to exact after `project_off_after`
+  // Hessian projection control (simulate, flatten): start projected, switch to exact after `project_off_after`
   // consecutive positive-definite iterations, back on after `project_on_after` indefinite ones.
   // In the exact phase, an exact Hessian whose unshifted factorization fails is replaced by the projected
   // one for that iteration (shifted in turn only if that fails too), when projected_fallback is set: the
@@ -82,13 +87,14 @@ struct NewtonIteration {
   double energy, grad_norm, tau, step_length, alpha;
   double step_max;  // largest absolute entry of the accepted step (variables' units)
   bool gradient_descent;
+  bool projected_fallback;  // the exact Hessian was indefinite and the projected one was used (tau applies to it)
 };
 
 struct NewtonReport {
   NewtonStatus status = NewtonStatus::MaxIterations;
   int iterations = 0;
   double energy = 0, grad_norm = 0;
-  bool hessian_pd = false;     // last factorization needed no shift
+  bool hessian_pd = false;     // last factorization needed no shift and was not a projected fallback
   bool converged_on_energy = false;  // Converged by the energy_rtol test (not by grad_tol)
   int shifted_iterations = 0;  // iterations that needed tau > 0
   int fallback_iterations = 0;  // exact-phase iterations that took the projected Hessian (projected_fallback)
@@ -113,7 +119,8 @@ class NewtonSolver {
   // keep the values they have in x. Reuses the symbolic analysis across calls.
   NewtonReport solve(VecX& x, const NewtonCallback& on_iteration = {});
   // y = H^{-1} b with the factorization at the last returned iterate (possibly shifted: see
-  // last_shift()); b and y are full length, fixed entries of y are 0.
+  // last_shift(); after a non-converged exit possibly of the projected fallback); b and y are full length,
+  // fixed entries of y are 0.
   void solve_with_last_factorization(const VecX& b, VecX& y) const;
   double last_shift() const { return last_shift_; }
   NewtonOptions& options() { return options_; }
