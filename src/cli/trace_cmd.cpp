@@ -155,6 +155,7 @@ int run(const TraceArgs& a) {
                 {"channels_fed", t.sheet_channels_fed},
                 {"min_angle_tube_deg", t.min_angle_tube_deg},
                 {"min_angle_wall_deg", t.min_angle_wall_deg},
+                {"min_angle_wall_at_mm", {t.min_angle_wall_at[0], t.min_angle_wall_at[1]}},
                 {"wall_area_fraction", t.wall_area_fraction},
                 {"wall_fraction_asked", t.wall_fraction_asked}};
   j["wall_fraction_check"] = {{"cells", t.fraction_cells},
@@ -180,6 +181,14 @@ int run(const TraceArgs& a) {
                "{} faces; {:.2f} s; wrote {}",
                src, t.walls, t.sheet_channels, t.sheet_channels_fed, t.loops_broken, t.field_singularities, t.stripe_forks,
                t.sheet_vertices, t.sheet_faces, total.seconds(), out_dir);
+  const double min_angle = cfg["meshing"]["min_angle_deg"].get<double>();
+  if (t.min_angle_wall_deg < min_angle - 1e-6) {
+    // The wall mesher meets the bound wherever the wall polygons allow it; a sharper polygon corner (typically a
+    // fusing curve that meets the sheet boundary at a glancing angle the clean-up could not trim) bounds it.
+    spdlog::warn("{}: smallest wall triangle angle {:.1f} deg (below meshing.min_angle_deg {:g}) near ({:.1f}, {:.1f}) mm "
+                 "in the sheet: a wall corner that sharp, e.g. a fusing curve meeting the boundary at a glancing angle",
+                 src, t.min_angle_wall_deg, min_angle, t.min_angle_wall_at[0], t.min_angle_wall_at[1]);
+  }
   if (t.sheet_channels_fed < t.sheet_channels) {
     spdlog::warn("{}: {} of {} channels do not reach the sheet boundary (no air supply)", src,
                  t.sheet_channels - t.sheet_channels_fed, t.sheet_channels);

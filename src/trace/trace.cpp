@@ -1002,7 +1002,11 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
       if (S.is_wall_face(f)) {
         ++rep.wall_faces;
         wall_area += A;
-        min_w = std::min(min_w, amin);
+        if (amin < min_w) {
+          min_w = amin;
+          const Vec2 c = (p[0] + p[1] + p[2]) / 3.0;
+          rep.min_angle_wall_at = {c.x(), c.y()};
+        }
       } else {
         min_t = std::min(min_t, amin);
       }

@@ -155,6 +155,15 @@ TEST_CASE("trace: Lilium (flattened at 300 mm) gives fed channels, a quality she
   CHECK(t.sheet_channels == t.sheet_channels_fed);
   CHECK(t.min_angle_tube_deg >= 20.0 - 1e-6);
   CHECK(t.min_angle_wall_deg >= 20.0 - 1e-6);
+  // The reported position of the worst wall triangle is the centroid of a wall face with that smallest angle.
+  bool found = false;
+  for (Index face = 0; face < r.sheet.num_faces() && !found; ++face) {
+    if (!r.sheet.is_wall_face(face)) continue;
+    Vec2 c = Vec2::Zero();
+    for (int k = 0; k < 3; ++k) c += r.sheet.V.row(r.sheet.F(face, k)).transpose() / 3.0;
+    found = std::hypot(c.x() - t.min_angle_wall_at[0], c.y() - t.min_angle_wall_at[1]) < 1e-9;
+  }
+  CHECK(found);
   CHECK(std::abs(t.wall_area_fraction - t.wall_fraction_asked) <= 0.03 * t.wall_fraction_asked);
   CHECK(t.fraction_cells >= 20);
   // Every region within 10 % of what sigma_0 asks for (issue #4), measured in Gaussian windows of 1.5

@@ -16,6 +16,7 @@
 //   6. The sheet is meshed with the simulate mesher; each sheet vertex is lifted onto the target through
 //      the flattening.
 #pragma once
+#include <array>
 #include <functional>
 #include <string>
 #include <vector>
@@ -59,6 +60,7 @@ struct TraceReport {
   Index sheet_vertices = 0, sheet_faces = 0, wall_faces = 0;
   int sheet_channels = 0, sheet_channels_fed = 0;  // connected components of tube faces; touching the boundary
   double min_angle_tube_deg = 0, min_angle_wall_deg = 0;
+  std::array<double, 2> min_angle_wall_at{0, 0};  // centroid of the wall face with the smallest angle (mm)
   double wall_area_fraction = 0, wall_fraction_asked = 0;
   int fraction_cells = 0, fraction_cells_within_10pct = 0;
   double fraction_max_rel_dev = 0, fraction_mean_rel_dev = 0;
