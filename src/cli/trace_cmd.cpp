@@ -184,9 +184,10 @@ int run(const TraceArgs& a) {
   const double min_angle = cfg["meshing"]["min_angle_deg"].get<double>();
   if (t.min_angle_wall_deg < min_angle - 1e-6) {
     // The wall mesher meets the bound wherever the wall polygons allow it; a sharper polygon corner (typically a
-    // fusing curve that meets the sheet boundary at a glancing angle the clean-up could not trim) bounds it.
+    // fusing curve that meets the sheet boundary at a glancing angle the clean-up could not trim) bounds it there
+    // and in the triangles beside it.
     spdlog::warn("{}: smallest wall triangle angle {:.1f} deg (below meshing.min_angle_deg {:g}) near ({:.1f}, {:.1f}) mm "
-                 "in the sheet: a wall corner that sharp, e.g. a fusing curve meeting the boundary at a glancing angle",
+                 "in the sheet: a wall corner about that sharp there, e.g. a fusing curve meeting the boundary at a glancing angle",
                  src, t.min_angle_wall_deg, min_angle, t.min_angle_wall_at[0], t.min_angle_wall_at[1]);
   }
   if (t.sheet_channels_fed < t.sheet_channels) {
