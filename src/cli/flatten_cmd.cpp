@@ -42,7 +42,6 @@ Json newton_json(const solve::NewtonReport& r) {
           {"hessian_positive_definite", r.hessian_pd},
           {"converged_on", r.status == solve::NewtonStatus::Converged ? (r.converged_on_energy ? "energy" : "gradient") : ""},
           {"shifted_iterations", r.shifted_iterations},
-          {"projected_fallback_iterations", r.fallback_iterations},
           {"factorizations", r.factorizations},
           {"backtracks", r.backtracks},
           {"gradient_descent_steps", r.gd_steps},

@@ -119,17 +119,19 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       break;
     }
     // Hessian at the iterate, factorized with an adaptive shift.
+    // s of the shift: the largest absolute diagonal entry of the Hessian that is factorized.
+    double scale = 1.0;
     auto assemble = [&] {
       Stopwatch th;
       std::fill(full_values_.begin(), full_values_.end(), 0.0);
       problem_.hessian(full_values_);
       for (std::size_t k = 0; k < value_map_.size(); ++k) reduced_values_[k] = full_values_[value_map_[k]];
       rep.t_hessian += th.seconds();
+      scale = 0;
+      for (Index p : diag_pos_) scale = std::max(scale, std::abs(reduced_values_[p]));
+      if (!(scale > 0) || !std::isfinite(scale)) scale = 1.0;
     };
     assemble();
-    double scale = 0;
-    for (Index p : diag_pos_) scale = std::max(scale, std::abs(reduced_values_[p]));
-    if (!(scale > 0) || !std::isfinite(scale)) scale = 1.0;
     double tau = 0;
     bool ok = false, fell_back = false;
     for (;;) {
@@ -144,9 +146,6 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
         problem_.set_hessian_projection(true);
         assemble();
         problem_.set_hessian_projection(false);
-        scale = 0;  // a shift of the projected Hessian, if it is needed, is sized by its own diagonal
-        for (Index p : diag_pos_) scale = std::max(scale, std::abs(reduced_values_[p]));
-        if (!(scale > 0) || !std::isfinite(scale)) scale = 1.0;
         continue;
       }
       tau = std::max(4 * tau, beta_);

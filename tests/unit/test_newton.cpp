@@ -71,25 +71,37 @@ class Cosine : public Problem {
   bool project_ = false;
   SparsityPattern pat_;
 };
-}  // namespace
-
-TEST_CASE("Adaptive projection: an indefinite exact Hessian falls back to the projected one", "[solve][unit]") {
-  // From x = 3 the projected steps (-sin x / (|cos x| + 1e-3)) creep towards 0 through the region where
-  // cos x < 0. With project_off_after = 0 every iteration after the first is in the exact phase.
+// Adaptive projection with every iteration after the first in the exact phase (project_off_after = 0).
+NewtonOptions exact_phase_options(int project_on_after, bool projected_fallback) {
   NewtonOptions o;
   o.grad_tol = 1e-12;
   o.adaptive_projection = true;
   o.project_off_after = 0;
-  o.project_on_after = 1000;
+  o.project_on_after = project_on_after;
+  o.projected_fallback = projected_fallback;
+  return o;
+}
+
+// Minimizes the Cosine problem from x = 3; x gets the final iterate.
+NewtonReport solve_cosine(Cosine& c, const NewtonOptions& o, double& x_final) {
+  VecX x(1);
+  x << 3.0;
+  const NewtonReport r = NewtonSolver(c, o).solve(x);
+  x_final = x[0];
+  return r;
+}
+}  // namespace
+
+TEST_CASE("Adaptive projection: an indefinite exact Hessian falls back to the projected one", "[solve][unit]") {
+  // From x = 3 the projected steps (-sin x / (|cos x| + 1e-3)) creep towards 0 through the region where
+  // cos x < 0.
   for (const bool fallback : {true, false}) {
     Cosine c;
-    o.projected_fallback = fallback;
-    VecX x(1);
-    x << 3.0;
-    const NewtonReport r = NewtonSolver(c, o).solve(x);
+    double xf = 0;
+    const NewtonReport r = solve_cosine(c, exact_phase_options(1000, fallback), xf);
     INFO("projected_fallback " << fallback);
     CHECK(r.status == NewtonStatus::Converged);
-    CHECK(std::abs(std::remainder(x[0], 2 * M_PI)) < 1e-10);  // a minimum (the shifted path may reach 2 pi)
+    CHECK(std::abs(std::remainder(xf, 2 * M_PI)) < 1e-10);  // a minimum (the shifted path may reach 2 pi)
     CHECK(r.hessian_pd);
     REQUIRE(r.history.size() >= 2);
     REQUIRE(c.calls.size() >= 3);
@@ -115,17 +127,11 @@ TEST_CASE("Adaptive projection: fallback iterations count as indefinite", "[solv
   // The iterates are x = 3, 2.86, 2.56, 1.91 (cos x < 0), then -0.92. With project_on_after = 2 the two
   // fallbacks of iterations 1 and 2 switch the projection back on, so iteration 3 assembles the projected
   // Hessian directly (were fallbacks counted as positive definite, it would try the exact one first).
-  NewtonOptions o;
-  o.grad_tol = 1e-12;
-  o.adaptive_projection = true;
-  o.project_off_after = 0;
-  o.project_on_after = 2;
   Cosine c;
-  VecX x(1);
-  x << 3.0;
-  const NewtonReport r = NewtonSolver(c, o).solve(x);
+  double xf = 0;
+  const NewtonReport r = solve_cosine(c, exact_phase_options(2, true), xf);
   CHECK(r.status == NewtonStatus::Converged);
-  CHECK(std::abs(x[0]) < 1e-10);
+  CHECK(std::abs(xf) < 1e-10);
   REQUIRE(c.calls.size() >= 7);
   const std::vector<bool> head(c.calls.begin(), c.calls.begin() + 7);
   CHECK(head == std::vector<bool>{true, false, true, false, true, true, false});

@@ -159,9 +159,16 @@ TEST_CASE("trace: Lilium (flattened at 300 mm) gives fed channels, a quality she
   bool found = false;
   for (Index face = 0; face < r.sheet.num_faces() && !found; ++face) {
     if (!r.sheet.is_wall_face(face)) continue;
-    Vec2 c = Vec2::Zero();
-    for (int k = 0; k < 3; ++k) c += r.sheet.V.row(r.sheet.F(face, k)).transpose() / 3.0;
-    found = std::hypot(c.x() - t.min_angle_wall_at[0], c.y() - t.min_angle_wall_at[1]) < 1e-9;
+    Vec2 p[3];
+    for (int k = 0; k < 3; ++k) p[k] = r.sheet.V.row(r.sheet.F(face, k)).transpose();
+    const Vec2 c = (p[0] + p[1] + p[2]) / 3.0;
+    if (std::hypot(c.x() - t.min_angle_wall_at[0], c.y() - t.min_angle_wall_at[1]) > 1e-9) continue;
+    double amin = 180;
+    for (int k = 0; k < 3; ++k) {
+      const Vec2 u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
+      amin = std::min(amin, std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180 / M_PI);
+    }
+    found = std::abs(amin - t.min_angle_wall_deg) < 1e-9;
   }
   CHECK(found);
   CHECK(std::abs(t.wall_area_fraction - t.wall_fraction_asked) <= 0.03 * t.wall_fraction_asked);
