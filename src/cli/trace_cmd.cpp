@@ -134,6 +134,7 @@ int run(const TraceArgs& a) {
                    {"traced", t.contours},
                    {"closed", t.contours_closed},
                    {"dropped_short", t.contours_dropped},
+                   {"dropped_along_boundary", t.contours_along_boundary},
                    {"ends_trimmed", t.ends_trimmed},
                    {"curves_with_corners_blunted", t.corners_blunted},
                    {"points_traced", t.points_before},

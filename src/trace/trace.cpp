@@ -60,7 +60,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/equalize/tolerance", T::Number, 0, 1, false, {}, "relative deviation of the windowed wall fraction left alone (larger ones are corrected down to it)"},
       {"/equalize/max_factor", T::Number, 1, 10, false, {}, "the width may change by at most this factor either way"},
       {"/cleanup/min_contour_length_mm", T::Number, 0, 1e6, false, {}, "drop wall contours shorter than this (mm)"},
-      {"/cleanup/glancing_angle_deg", T::Number, 0, 90, false, {}, "trim wall ends meeting the sheet boundary at a smaller angle (deg; 0 = off)"},
+      {"/cleanup/glancing_angle_deg", T::Number, 0, 90, false, {}, "trim wall ends meeting the sheet boundary at a smaller angle, and drop walls with such an end that stay within the trim distance of the boundary (deg; 0 = off)"},
       {"/cleanup/min_corner_angle_deg", T::Number, 0, 90, false, {}, "blunt sharper corners of the curves (wall tips at stripe forks) by cutting them off (deg; 0 = off)"},
       {"/cleanup/trim_distance_fraction", T::Number, 0, 10, true, {}, "a trimmed end leaves the curve where it is this x spacing away from the boundary and runs straight to it"},
       {"/cleanup/edge_length_mm", T::Number, 0, 1e6, true, {}, "longest segment of the output curves (mm)"},
@@ -544,26 +544,51 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
   const double glancing = cfg["cleanup"]["glancing_angle_deg"].get<double>() * kPi / 180.0;
   const double trim_dist = cfg["cleanup"]["trim_distance_fraction"].get<double>() * spacing;
   if (glancing > 0) {
+    // Angle between an open curve's end (its direction over the first 0.1 spacing) and the boundary there.
+    auto end_angle = [&](const Curve& c, int end) {
+      const std::size_t n = c.points.size();
+      auto pt = [&](std::size_t i) -> const Vec2& { return c.points[end == 0 ? i : n - 1 - i]; };
+      const BoundaryPoint bp = boundary.closest(pt(0));
+      const auto& loop = boundary.loops[static_cast<std::size_t>(bp.loop)];
+      const Vec2 tb = (loop[(static_cast<std::size_t>(bp.segment) + 1) % loop.size()] - loop[static_cast<std::size_t>(bp.segment)]).normalized();
+      Vec2 probe = pt(n - 1);
+      double acc = 0;
+      for (std::size_t i = 1; i < n; ++i) {
+        acc += (pt(i) - pt(i - 1)).norm();
+        if (acc >= 0.1 * spacing) {
+          probe = pt(i);
+          break;
+        }
+      }
+      const Vec2 d = (probe - pt(0)).normalized();
+      return std::acos(std::min(1.0, std::abs(d.dot(tb))));
+    };
+    // An open wall with a glancing end that never leaves the boundary's trim band cuts a sliver off the
+    // sheet's edge (typically a chord across a bend of the boundary, a few mm inside it, glancing at both
+    // ends). No trim can help there (there is no point to trim to), and the sliver's tip would force wall
+    // triangles with its angle: the curve is dropped, and the sliver joins the region beside it. (A wall
+    // running along a straight edge and meeting the boundary square at its ends is kept.)
+    auto along_boundary = [&](const Curve& c) {
+      for (std::size_t i = 0; i < c.points.size(); ++i) {
+        if (boundary.closest(c.points[i]).distance >= trim_dist) return false;
+        if (i > 0 && boundary.closest(0.5 * (c.points[i - 1] + c.points[i])).distance >= trim_dist) return false;
+      }
+      return true;
+    };
+    const std::size_t before_drop = curves.size();
+    curves.erase(std::remove_if(curves.begin(), curves.end(),
+                                [&](const Curve& c) {
+                                  return !c.closed && c.points.size() >= 2 &&
+                                         (end_angle(c, 0) < glancing || end_angle(c, 1) < glancing) && along_boundary(c);
+                                }),
+                 curves.end());
+    rep.contours_along_boundary = static_cast<int>(before_drop - curves.size());
     for (std::size_t ci = 0; ci < curves.size(); ++ci) {
       Curve& c = curves[ci];
       if (c.closed) continue;
       for (int end = 0; end < 2; ++end) {
         if (end == 1) std::reverse(c.points.begin(), c.points.end());
-        const BoundaryPoint bp = boundary.closest(c.points.front());
-        const auto& loop = boundary.loops[static_cast<std::size_t>(bp.loop)];
-        const Vec2 tb = (loop[(static_cast<std::size_t>(bp.segment) + 1) % loop.size()] - loop[static_cast<std::size_t>(bp.segment)]).normalized();
-        // Direction of the curve over its first 0.1 spacing.
-        Vec2 probe = c.points.back();
-        double acc = 0;
-        for (std::size_t i = 1; i < c.points.size(); ++i) {
-          acc += (c.points[i] - c.points[i - 1]).norm();
-          if (acc >= 0.1 * spacing) {
-            probe = c.points[i];
-            break;
-          }
-        }
-        const Vec2 d = (probe - c.points.front()).normalized();
-        const double angle = std::acos(std::min(1.0, std::abs(d.dot(tb))));
+        const double angle = end_angle(c, 0);
         if (angle < glancing) {
           // First point at least trim_dist from the boundary, within the first half of the curve.
           const double half = 0.5 * geometry::curve_length(c);

@@ -1,7 +1,8 @@
 // Tracing against what the method must give: a rectangle with a constant direction and stretch traces
 // straight parallel walls at the configured spacing and the wall width sigma_0 asks for; a radial field
 // on a disk (a forced singularity) traces concentric rings whose sealed channels are all opened to the
-// boundary; Lilium flattened at 300 mm traces into fed channels on a quality sheet.
+// boundary; Lilium flattened at 300 mm traces into fed channels on a quality sheet, and at 290 and 310 mm
+// the clean-up drops the walls that hug the boundary so no wall corner is sharp.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
@@ -188,4 +189,37 @@ TEST_CASE("trace: Lilium (flattened at 300 mm) gives fed channels, a quality she
   for (Index v = 0; v < r.lifted.rows(); ++v) bl.extend(Vec3(r.lifted.row(v)));
   CHECK((bt.min() - bl.min()).norm() < 5.0);
   CHECK((bt.max() - bl.max()).norm() < 5.0);
+}
+
+TEST_CASE("trace: Lilium at 290 and 310 mm drops the walls that hug the boundary (no sliver wall corners)",
+          "[validation][trace][lilium]") {
+  // At these sizes a few traced walls are chords across bends of the boundary, a millimetre or two inside
+  // it, meeting it at 6-12 degrees at both ends; kept, they forced wall triangles of 6.1 (290 mm) and
+  // 12.2 degrees (310 mm).
+  const mesh::TriMesh lilium = mesh::read_mesh(testing::shared_data("lilium.obj"));
+  for (const double size : {290.0, 310.0}) {
+    Json fuser;
+    fuser["target"]["size_mm"] = size;
+    const Json fcfg = resolve_config(flatten::default_config(), fuser, flatten::config_rules(), "test");
+    const flatten::FlattenResult f = flatten::run_flatten(lilium.V, lilium.F, "lilium.obj", fcfg);
+    trace::TraceInput in;
+    in.target_V = f.V;
+    in.F = f.F;
+    in.uv = f.uv;
+    in.spacing_mm = f.channels.spacing_mm;
+    in.sigma_min = f.range.sigma_min;
+    in.sigma_max = f.range.sigma_max;
+    in.source = "lilium";
+    const trace::TraceResult r = trace::run_trace(in, trace_config());
+    const auto& t = r.report;
+    std::printf("[trace lilium %.0f mm] %d walls, %d dropped along the boundary, %d ends trimmed, min angle tube %.2f "
+                "wall %.2f deg, %d channels (%d fed), wall fraction %.4f (asked %.4f)\n",
+                size, t.walls, t.contours_along_boundary, t.ends_trimmed, t.min_angle_tube_deg, t.min_angle_wall_deg,
+                t.sheet_channels, t.sheet_channels_fed, t.wall_area_fraction, t.wall_fraction_asked);
+    CHECK(t.contours_along_boundary >= 1);
+    CHECK(t.min_angle_wall_deg >= 20.0 - 1e-6);
+    CHECK(t.min_angle_tube_deg >= 20.0 - 1e-6);
+    CHECK(t.sheet_channels == t.sheet_channels_fed);
+    CHECK(std::abs(t.wall_area_fraction - t.wall_fraction_asked) <= 0.03 * t.wall_fraction_asked);
+  }
 }

@@ -50,6 +50,7 @@ struct TraceReport {
   int contour_subdivisions = 0;
   Index contour_faces_refined = 0, contour_samples = 0;
   int contours = 0, contours_closed = 0, contours_dropped = 0, ends_trimmed = 0, corners_blunted = 0;
+  int contours_along_boundary = 0;  // open walls dropped for staying within the trim distance of the boundary
   Index points_before = 0, points_after = 0, points_removed_near_curves = 0;
   int crossing_repairs = 0;
   int walls = 0;                     // wall polylines in the layout (incl. gap connectors)
