@@ -36,6 +36,7 @@ const Json& default_config() {
       "auto_edges_per_channel": 6,
       "min_angle_deg": 20.0,
       "wall_interior_vertices": false,
+      "wall_min_angle": false,
       "spurious_edge_min_rel_length": 0.3
     },
     "boundary": { "mode": "free", "loops": [] },
@@ -62,6 +63,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/mesh/auto_edges_per_channel", T::Integer, 1, 1000, false, {}, "automatic triangle size: about this many edges across a typical channel (estimated as 2 x sheet area / curve length)"},
       {"/mesh/min_angle_deg", T::Number, 0, 33, false, {}, "minimum triangle angle in the tubes (degrees)"},
       {"/mesh/wall_interior_vertices", T::Boolean, 0, 0, false, {}, "allow vertices inside walls (default: walls are meshed from their outline only)"},
+      {"/mesh/wall_min_angle", T::Boolean, 0, 0, false, {}, "refine walls for the angle bound too (interior wall vertices only where thin walls need them)"},
       {"/mesh/spurious_edge_min_rel_length", T::Number, 0, 10, false, {}, "tube edges joining two wall vertices longer than this x mean edge length are split"},
       {"/boundary/mode", T::String, 0, 0, false, {"free", "fixed_boundary", "fixed_outer", "fixed_loops"}, "boundary conditions"},
       {"/boundary/loops", T::IntegerArray, 0, 1e9, false, {}, "for fixed_loops: boundary loop indices (0 = outer, others by decreasing length)"},
@@ -364,6 +366,7 @@ sheet::MeshingOptions meshing_options(const SimulateInput& input, const Json& cf
     mo.max_area_mm2 = auto_triangle_area(input.layout, cfg["mesh"]["auto_edges_per_channel"].get<int>());
   mo.min_angle_deg = cfg["mesh"]["min_angle_deg"].get<double>();
   mo.wall_interior_vertices = cfg["mesh"]["wall_interior_vertices"].get<bool>();
+  mo.wall_min_angle = cfg["mesh"]["wall_min_angle"].get<bool>();
   mo.spurious_edge_min_rel_length = cfg["mesh"]["spurious_edge_min_rel_length"].get<double>();
   return mo;
 }

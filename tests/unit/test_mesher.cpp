@@ -254,6 +254,35 @@ TEST_CASE("mesher: forward design example", "[mesher]") {
   std::filesystem::remove_all(dir);
 }
 
+TEST_CASE("mesher: the wall angle option refines the forward design's walls to the angle bound", "[mesher]") {
+  // Walls are meshed from their outline by default, which leaves slivers in the drawn walls; with
+  // wall_min_angle they are refined for the angle bound too (as trace meshes its sheets).
+  const std::string d = INFLATABLE_SHARED_DATA;
+  const Layout l = read_curve_drawing(d + "/forward_design_curves.obj", d + "/forward_design_fused_points.txt",
+                                      d + "/forward_design_hole_points.txt");
+  auto min_wall_angle = [](const SheetMesh& m) {
+    double worst = 180;
+    for (Index f = 0; f < m.num_faces(); ++f) {
+      if (!m.is_wall_face(f)) continue;
+      for (int k = 0; k < 3; ++k) {
+        const Vec2 a = m.V.row(m.F(f, k)), b = m.V.row(m.F(f, (k + 1) % 3)), c = m.V.row(m.F(f, (k + 2) % 3));
+        const Vec2 u = b - a, v = c - a;
+        worst = std::min(worst, std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180 / M_PI);
+      }
+    }
+    return worst;
+  };
+  MeshingOptions o;
+  o.max_area_mm2 = 0.05;
+  const double plain = min_wall_angle(mesh_layout(l, o));
+  o.wall_min_angle = true;
+  const SheetMesh m = mesh_layout(l, o);
+  const double refined = min_wall_angle(m);
+  INFO("smallest wall angle: outline only " << plain << " deg, refined " << refined << " deg");
+  CHECK(plain < 10.0);
+  CHECK(refined >= 20.0 - 1e-6);
+}
+
 TEST_CASE("mesher: large refined square (benchmark)", "[.][bench][mesher]") {
   Layout l = two_wall_square();
   MeshingOptions o;
