@@ -230,6 +230,7 @@ int run(const SimulateArgs& a) {
                  {"energy_nondimensional", r.report.energy},
                  {"shifted_iterations", r.report.shifted_iterations},
                  {"projected_fallback_iterations", r.report.fallback_iterations},
+                 {"stall_shifted_iterations", r.report.stall_shifted_iterations},
                  {"factorizations", r.report.factorizations},
                  {"backtracks", r.report.backtracks},
                  {"gradient_descent_steps", r.report.gd_steps},

@@ -71,6 +71,36 @@ class Cosine : public Problem {
   bool project_ = false;
   SparsityPattern pat_;
 };
+// E(y) = c (y^4 / 4 - y^2 / 2), c = 0.01: a saddle at y = 0 between minima at y = +-1. Its exact Hessian
+// c (3 y^2 - 1) is negative near the saddle; the "projected" one, c |3 y^2 - 1| + 1, is stiff there, as where
+// other elements' curvature hides a weak unstable mode, so projected steps grow y by only ~1 % each.
+class Saddle : public Problem {
+ public:
+  Saddle() {
+    pat_.n = 1;
+    pat_.col_ptr = {0, 1};
+    pat_.row_idx = {0};
+  }
+  Index num_vars() const override { return 1; }
+  void set_vars(const VecX& x) override { y_ = x[0]; }
+  double energy() override { return kC * (std::pow(y_, 4) / 4 - y_ * y_ / 2); }
+  void gradient(VecX& g) override {
+    g.resize(1);
+    g[0] = kC * (y_ * y_ * y_ - y_);
+  }
+  const SparsityPattern& hessian_pattern() override { return pat_; }
+  void hessian(std::vector<double>& v) override {
+    const double h = kC * (3 * y_ * y_ - 1);
+    v.assign(1, project_ ? std::abs(h) + 1.0 : h);
+  }
+  void set_hessian_projection(bool project) override { project_ = project; }
+
+ private:
+  static constexpr double kC = 0.01;
+  double y_ = 0;
+  bool project_ = false;
+  SparsityPattern pat_;
+};
 // Adaptive projection with every iteration after the first in the exact phase (project_off_after = 0).
 NewtonOptions exact_phase_options(int project_on_after, bool projected_fallback) {
   NewtonOptions o;
@@ -176,4 +206,34 @@ TEST_CASE("Newton's energy-stall test stops a flat valley early, and only when e
   CHECK(rb.iterations >= o.energy_window);
   CHECK(rb.iterations + 5 <= ra.iterations);
   CHECK(rb.energy - 1.0 < 1e-3);  // the stall is real: the energy is within 1e-3 of its minimum
+}
+
+TEST_CASE("Adaptive projection: a fallback that stalls near a saddle gives way to the shift", "[solve][unit]") {
+  // From y = 1e-6 the projected fallback alone creeps away from the saddle (y x 1.0099 per iteration: still
+  // below 1e-4 after 300 iterations); with the stall window, once |g| has not halved in 10 iterations the
+  // exact Hessian is shifted instead, and its steps leave the saddle at once (y x ~1.7 per iteration).
+  for (const int window : {0, 10}) {
+    Saddle p;
+    NewtonOptions o = exact_phase_options(1000, true);
+    o.max_iterations = 300;
+    o.fallback_stall_window = window;
+    VecX y(1);
+    y << 1e-6;
+    const NewtonReport r = NewtonSolver(p, o).solve(y);
+    INFO("fallback_stall_window " << window << ": " << r.iterations << " iterations, y = " << y[0]);
+    if (window == 0) {
+      CHECK(r.status == NewtonStatus::MaxIterations);
+      CHECK(std::abs(y[0]) < 1e-4);
+      CHECK(r.shifted_iterations == 0);
+      CHECK(r.stall_shifted_iterations == 0);
+    } else {
+      CHECK(r.status == NewtonStatus::Converged);
+      CHECK(r.stall_shifted_iterations >= 1);
+      CHECK(std::abs(std::abs(y[0]) - 1.0) < 1e-10);
+      CHECK(r.hessian_pd);
+      CHECK(r.shifted_iterations >= 1);
+      CHECK(r.fallback_iterations >= 9);  // the stall rule waits for its window
+      CHECK(r.iterations < 100);
+    }
+  }
 }

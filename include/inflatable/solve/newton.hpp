@@ -74,6 +74,11 @@ struct NewtonOptions {
   int project_off_after = 15;
   int project_on_after = 5;
   bool projected_fallback = true;
+  // The projected fallback is skipped (the exact Hessian shifted instead) while the gradient norm is above
+  // half of what it was fallback_stall_window iterations before: near a saddle the projected Hessian, which
+  // sees no negative curvature, steps back towards it and the solve stalls, while the shifted exact step
+  // moves away along the unstable direction. 0 = never skipped.
+  int fallback_stall_window = 10;
   CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
   int blas_threads = 0;  // threads inside CHOLMOD, 0 = automatic (CholmodSolver::set_blas_threads)
   bool split_factorization = true;  // CholmodSolver::set_split
@@ -98,6 +103,7 @@ struct NewtonReport {
   bool converged_on_energy = false;  // Converged by the energy_rtol test (not by grad_tol)
   int shifted_iterations = 0;  // iterations that needed tau > 0
   int fallback_iterations = 0;  // exact-phase iterations that took the projected Hessian (projected_fallback)
+  int stall_shifted_iterations = 0;  // exact-phase iterations shifted instead of falling back (fallback_stall_window)
   int factorizations = 0;      // numeric factorizations (including failed attempts)
   int backtracks = 0, gd_steps = 0;
   double last_tau = 0;
