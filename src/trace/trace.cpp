@@ -568,17 +568,24 @@ TraceResult run_trace(const TraceInput& in, const Json& cfg, const TraceProgress
     // ends). No trim can help there (there is no point to trim to), and the sliver's tip would force wall
     // triangles with its angle: the curve is dropped, and the sliver joins the region beside it. (A wall
     // running along a straight edge and meeting the boundary square at its ends is kept.)
+    // Every point (and segment midpoint) within the band of the loop the curve starts on: a wall crossing a
+    // neck narrower than twice the band, from one loop or stretch of the boundary to another, is no sliver.
     auto along_boundary = [&](const Curve& c) {
+      const int loop = boundary.closest(c.points.front()).loop;
+      auto near = [&](const Vec2& p) {
+        const BoundaryPoint q = boundary.closest(p);
+        return q.distance < trim_dist && q.loop == loop;
+      };
       for (std::size_t i = 0; i < c.points.size(); ++i) {
-        if (boundary.closest(c.points[i]).distance >= trim_dist) return false;
-        if (i > 0 && boundary.closest(0.5 * (c.points[i - 1] + c.points[i])).distance >= trim_dist) return false;
+        if (!near(c.points[i])) return false;
+        if (i > 0 && !near(0.5 * (c.points[i - 1] + c.points[i]))) return false;
       }
       return true;
     };
     const std::size_t before_drop = curves.size();
     curves.erase(std::remove_if(curves.begin(), curves.end(),
                                 [&](const Curve& c) {
-                                  return !c.closed && c.points.size() >= 2 &&
+                                  return !c.closed &&
                                          (end_angle(c, 0) < glancing || end_angle(c, 1) < glancing) && along_boundary(c);
                                 }),
                  curves.end());

@@ -232,7 +232,12 @@ TEST_CASE("Adaptive projection: a fallback that stalls near a saddle gives way t
       CHECK(std::abs(std::abs(y[0]) - 1.0) < 1e-10);
       CHECK(r.hessian_pd);
       CHECK(r.shifted_iterations >= 1);
-      CHECK(r.fallback_iterations >= 9);  // the stall rule waits for its window
+      // The stall rule waits for its window: iteration 0 projected, 1-9 fall back, 10 is the first shifted.
+      CHECK(r.fallback_iterations == 9);
+      REQUIRE(r.history.size() > 10);
+      CHECK(r.history[9].projected_fallback);
+      CHECK_FALSE(r.history[10].projected_fallback);
+      CHECK(r.history[10].tau > 0.0);
       CHECK(r.iterations < 100);
     }
   }

@@ -75,3 +75,30 @@ TEST_CASE("multilevel inflation reaches the direct equilibrium", "[simulate][mul
   CHECK(worst < 1e-3);
   CHECK(std::abs(multi.volume_mm3 - direct.volume_mm3) < 1e-3 * direct.volume_mm3);
 }
+
+TEST_CASE("simulate's mesh.wall_min_angle reaches the mesher", "[simulate][validation]") {
+  // Walls 0.1 mm wide between 4 mm channels: meshed from their outline, their triangles span the wall with
+  // the channels' edge length (about 0.7 mm) along it; refined for the angle bound, none is below 20 degrees.
+  simulate::SimulateInput in;
+  in.layout = testing::channel_layout(3, 4.0, 0.1, 30.0, 1.0);
+  auto min_wall_angle = [&](bool refine) {
+    const Json user = {{"mesh", {{"wall_min_angle", refine}}}, {"newton", {{"max_iterations", 1}}},
+                       {"multilevel", {{"max_levels", 0}}}};
+    const auto r = simulate::run_simulate(in, resolve_config(simulate::default_config(), user, simulate::config_rules(), "test"));
+    double worst = 180;
+    for (Index f = 0; f < r.mesh.num_faces(); ++f) {
+      if (!r.mesh.is_wall_face(f)) continue;
+      for (int k = 0; k < 3; ++k) {
+        const Vec2 a = r.mesh.V.row(r.mesh.F(f, k)), b = r.mesh.V.row(r.mesh.F(f, (k + 1) % 3)),
+                   c = r.mesh.V.row(r.mesh.F(f, (k + 2) % 3));
+        const Vec2 u = b - a, v = c - a;
+        worst = std::min(worst, std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180 / M_PI);
+      }
+    }
+    return worst;
+  };
+  const double plain = min_wall_angle(false), refined = min_wall_angle(true);
+  INFO("smallest wall angle: outline only " << plain << " deg, refined " << refined << " deg");
+  CHECK(plain < 15.0);
+  CHECK(refined >= 20.0 - 1e-6);
+}
