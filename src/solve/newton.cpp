@@ -103,7 +103,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     rep.t_total = total.seconds();
     return rep;
   }
-  std::vector<double> iterate_energy, iterate_gnorm;
+  std::vector<double> iterate_energy;
   for (int it = 0;; ++it) {
     iterate_energy.push_back(E);
     Stopwatch tg;
@@ -114,7 +114,6 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     rep.energy = E;
     rep.grad_norm = gnorm;
     rep.iterations = it;
-    iterate_gnorm.push_back(gnorm);
     if (!std::isfinite(gnorm)) {
       rep.status = NewtonStatus::NonFinite;
       break;
@@ -135,15 +134,17 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     assemble();
     double tau = 0;
     bool ok = false, fell_back = false;
+    // The projected fallback, unless the solve stalls (history[k] holds iteration k's gradient norm).
     const int sw = options_.fallback_stall_window;
-    const bool stalled = sw > 0 && it >= sw && gnorm > 0.5 * iterate_gnorm[static_cast<std::size_t>(it - sw)];
+    const bool stalled = sw > 0 && it >= sw && gnorm > 0.5 * rep.history[static_cast<std::size_t>(it - sw)].grad_norm;
+    const bool fallback_phase = !project && options_.adaptive_projection && options_.projected_fallback;
     for (;;) {
       Stopwatch tf;
       ++rep.factorizations;
       ok = cholmod_.factorize(reduced_values_, tau * scale);
       rep.t_factorize += tf.seconds();
       if (ok) break;
-      if (tau == 0 && !project && !fell_back && !stalled && options_.adaptive_projection && options_.projected_fallback) {
+      if (tau == 0 && fallback_phase && !stalled && !fell_back) {
         // The exact phase's Hessian is indefinite: this iteration takes the projected one instead.
         fell_back = true;
         problem_.set_hessian_projection(true);
@@ -162,7 +163,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     }
     rep.hessian_pd = (tau <= options_.pd_tolerance) && !fell_back;
     rep.fallback_iterations += fell_back ? 1 : 0;
-    rep.stall_shifted_iterations += (stalled && tau > 0 && !project && options_.adaptive_projection && options_.projected_fallback) ? 1 : 0;
+    rep.stall_shifted_iterations += (fallback_phase && stalled && tau > 0) ? 1 : 0;
     if (tau > 0) {
       ++rep.shifted_iterations;
       beta_ = std::max(tau / 2, options_.beta_min);

@@ -11,9 +11,12 @@
 #include "inflatable/core/error.hpp"
 #include "inflatable/sheet/layout_io.hpp"
 #include "inflatable/sheet/mesher.hpp"
+#include "../support/sheet_angles.hpp"
 
 using namespace inflatable;
 using namespace inflatable::sheet;
+using inflatable::testing::min_angle_deg;
+using inflatable::testing::min_wall_angle_deg;
 
 namespace {
 
@@ -33,16 +36,6 @@ Layout two_wall_square() {
 double tri_area(const SheetMesh& m, Index f) {
   const Vec2 a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
   return 0.5 * ((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
-}
-
-double min_angle_deg(const SheetMesh& m, Index f) {
-  double best = 180;
-  for (int i = 0; i < 3; ++i) {
-    const Vec2 a = m.V.row(m.F(f, i)), b = m.V.row(m.F(f, (i + 1) % 3)), c = m.V.row(m.F(f, (i + 2) % 3));
-    const double cosv = (b - a).normalized().dot((c - a).normalized());
-    best = std::min(best, std::acos(std::clamp(cosv, -1.0, 1.0)) * 180.0 / M_PI);
-  }
-  return best;
 }
 
 std::string mesh_error(const Layout& l, const MeshingOptions& o = {}) {
@@ -260,24 +253,11 @@ TEST_CASE("mesher: the wall angle option refines the forward design's walls to t
   const std::string d = INFLATABLE_SHARED_DATA;
   const Layout l = read_curve_drawing(d + "/forward_design_curves.obj", d + "/forward_design_fused_points.txt",
                                       d + "/forward_design_hole_points.txt");
-  auto min_wall_angle = [](const SheetMesh& m) {
-    double worst = 180;
-    for (Index f = 0; f < m.num_faces(); ++f) {
-      if (!m.is_wall_face(f)) continue;
-      for (int k = 0; k < 3; ++k) {
-        const Vec2 a = m.V.row(m.F(f, k)), b = m.V.row(m.F(f, (k + 1) % 3)), c = m.V.row(m.F(f, (k + 2) % 3));
-        const Vec2 u = b - a, v = c - a;
-        worst = std::min(worst, std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180 / M_PI);
-      }
-    }
-    return worst;
-  };
   MeshingOptions o;
   o.max_area_mm2 = 0.05;
-  const double plain = min_wall_angle(mesh_layout(l, o));
+  const double plain = min_wall_angle_deg(mesh_layout(l, o));
   o.wall_min_angle = true;
-  const SheetMesh m = mesh_layout(l, o);
-  const double refined = min_wall_angle(m);
+  const double refined = min_wall_angle_deg(mesh_layout(l, o));
   INFO("smallest wall angle: outline only " << plain << " deg, refined " << refined << " deg");
   CHECK(plain < 10.0);
   CHECK(refined >= 20.0 - 1e-6);

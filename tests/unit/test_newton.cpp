@@ -42,64 +42,58 @@ class SeparablePower : public Problem {
   VecX x_;
   SparsityPattern pat_;
 };
-// E(x) = 1 - cos(x) in one variable: its exact Hessian cos(x) is negative for |x| > pi/2; the "projected"
-// one is |cos(x)| + 1e-3. Records the projection flag of every Hessian call.
-class Cosine : public Problem {
+// A problem in one variable x whose Hessian has an exact and a "projected" form (f, f', f'' and the
+// projected f'' given by the subclass).
+class OneVariable : public Problem {
  public:
-  Cosine() {
+  OneVariable() {
     pat_.n = 1;
     pat_.col_ptr = {0, 1};
     pat_.row_idx = {0};
   }
   Index num_vars() const override { return 1; }
   void set_vars(const VecX& x) override { x_ = x[0]; }
-  double energy() override { return 1.0 - std::cos(x_); }
+  double energy() override { return f(x_); }
   void gradient(VecX& g) override {
     g.resize(1);
-    g[0] = std::sin(x_);
+    g[0] = df(x_);
   }
   const SparsityPattern& hessian_pattern() override { return pat_; }
   void hessian(std::vector<double>& v) override {
-    v.assign(1, project_ ? std::abs(std::cos(x_)) + 1e-3 : std::cos(x_));
+    v.assign(1, project_ ? d2f_projected(x_) : d2f(x_));
     calls.push_back(project_);
   }
   void set_hessian_projection(bool project) override { project_ = project; }
-  std::vector<bool> calls;
+  std::vector<bool> calls;  // the projection flag of every Hessian call
+
+ protected:
+  virtual double f(double x) const = 0;
+  virtual double df(double x) const = 0;
+  virtual double d2f(double x) const = 0;
+  virtual double d2f_projected(double x) const = 0;
 
  private:
   double x_ = 0;
   bool project_ = false;
   SparsityPattern pat_;
 };
+// E(x) = 1 - cos(x): its exact Hessian cos(x) is negative for |x| > pi/2; the "projected" one is
+// |cos(x)| + 1e-3.
+class Cosine : public OneVariable {
+  double f(double x) const override { return 1.0 - std::cos(x); }
+  double df(double x) const override { return std::sin(x); }
+  double d2f(double x) const override { return std::cos(x); }
+  double d2f_projected(double x) const override { return std::abs(std::cos(x)) + 1e-3; }
+};
 // E(y) = c (y^4 / 4 - y^2 / 2), c = 0.01: a saddle at y = 0 between minima at y = +-1. Its exact Hessian
 // c (3 y^2 - 1) is negative near the saddle; the "projected" one, c |3 y^2 - 1| + 1, is stiff there, as where
 // other elements' curvature hides a weak unstable mode, so projected steps grow y by only ~1 % each.
-class Saddle : public Problem {
- public:
-  Saddle() {
-    pat_.n = 1;
-    pat_.col_ptr = {0, 1};
-    pat_.row_idx = {0};
-  }
-  Index num_vars() const override { return 1; }
-  void set_vars(const VecX& x) override { y_ = x[0]; }
-  double energy() override { return kC * (std::pow(y_, 4) / 4 - y_ * y_ / 2); }
-  void gradient(VecX& g) override {
-    g.resize(1);
-    g[0] = kC * (y_ * y_ * y_ - y_);
-  }
-  const SparsityPattern& hessian_pattern() override { return pat_; }
-  void hessian(std::vector<double>& v) override {
-    const double h = kC * (3 * y_ * y_ - 1);
-    v.assign(1, project_ ? std::abs(h) + 1.0 : h);
-  }
-  void set_hessian_projection(bool project) override { project_ = project; }
-
- private:
+class Saddle : public OneVariable {
   static constexpr double kC = 0.01;
-  double y_ = 0;
-  bool project_ = false;
-  SparsityPattern pat_;
+  double f(double y) const override { return kC * (std::pow(y, 4) / 4 - y * y / 2); }
+  double df(double y) const override { return kC * (y * y * y - y); }
+  double d2f(double y) const override { return kC * (3 * y * y - 1); }
+  double d2f_projected(double y) const override { return std::abs(d2f(y)) + 1.0; }
 };
 // Adaptive projection with every iteration after the first in the exact phase (project_off_after = 0).
 NewtonOptions exact_phase_options(int project_on_after, bool projected_fallback) {

@@ -7,6 +7,7 @@
 #include "inflatable/sheet/mesher.hpp"
 #include "inflatable/simulate/simulate.hpp"
 #include "../support/channel_layout.hpp"
+#include "../support/sheet_angles.hpp"
 
 using namespace inflatable;
 
@@ -85,17 +86,7 @@ TEST_CASE("simulate's mesh.wall_min_angle reaches the mesher", "[simulate][valid
     const Json user = {{"mesh", {{"wall_min_angle", refine}}}, {"newton", {{"max_iterations", 1}}},
                        {"multilevel", {{"max_levels", 0}}}};
     const auto r = simulate::run_simulate(in, resolve_config(simulate::default_config(), user, simulate::config_rules(), "test"));
-    double worst = 180;
-    for (Index f = 0; f < r.mesh.num_faces(); ++f) {
-      if (!r.mesh.is_wall_face(f)) continue;
-      for (int k = 0; k < 3; ++k) {
-        const Vec2 a = r.mesh.V.row(r.mesh.F(f, k)), b = r.mesh.V.row(r.mesh.F(f, (k + 1) % 3)),
-                   c = r.mesh.V.row(r.mesh.F(f, (k + 2) % 3));
-        const Vec2 u = b - a, v = c - a;
-        worst = std::min(worst, std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180 / M_PI);
-      }
-    }
-    return worst;
+    return testing::min_wall_angle_deg(r.mesh);
   };
   const double plain = min_wall_angle(false), refined = min_wall_angle(true);
   INFO("smallest wall angle: outline only " << plain << " deg, refined " << refined << " deg");

@@ -14,6 +14,7 @@
 
 #include "../support/disk_mesh.hpp"
 #include "../support/sample_paths.hpp"
+#include "../support/sheet_angles.hpp"
 #include "../support/test_meshes.hpp"
 #include "inflatable/core/config.hpp"
 #include "inflatable/flatten/flatten.hpp"
@@ -28,6 +29,31 @@ namespace {
 
 Json trace_config(const Json& user = Json::object()) {
   return resolve_config(trace::default_config(), user, trace::config_rules(), "test");
+}
+
+// Lilium flattened at `size_mm` with the default flatten config, then traced with the default trace config.
+struct LiliumTrace {
+  flatten::FlattenResult flat;
+  trace::TraceResult trace;
+};
+LiliumTrace trace_lilium(double size_mm) {
+  const mesh::TriMesh lilium = mesh::read_mesh(testing::shared_data("lilium.obj"));
+  Json fuser;
+  fuser["target"]["size_mm"] = size_mm;
+  const Json fcfg = resolve_config(flatten::default_config(), fuser, flatten::config_rules(), "test");
+  LiliumTrace out;
+  out.flat = flatten::run_flatten(lilium.V, lilium.F, "lilium.obj", fcfg);
+  const flatten::FlattenResult& f = out.flat;
+  trace::TraceInput in;
+  in.target_V = f.V;
+  in.F = f.F;
+  in.uv = f.uv;
+  in.spacing_mm = f.channels.spacing_mm;
+  in.sigma_min = f.range.sigma_min;
+  in.sigma_max = f.range.sigma_max;
+  in.source = "lilium";
+  out.trace = trace::run_trace(in, trace_config());
+  return out;
 }
 
 }  // namespace
@@ -129,20 +155,9 @@ TEST_CASE("trace: a radial field on a disk (forced singularity) traces and opens
 
 TEST_CASE("trace: Lilium (flattened at 300 mm) gives fed channels, a quality sheet and the asked wall fraction",
           "[validation][trace][lilium]") {
-  const mesh::TriMesh lilium = mesh::read_mesh(testing::shared_data("lilium.obj"));
-  Json fuser;
-  fuser["target"]["size_mm"] = 300.0;
-  const Json fcfg = resolve_config(flatten::default_config(), fuser, flatten::config_rules(), "test");
-  const flatten::FlattenResult f = flatten::run_flatten(lilium.V, lilium.F, "lilium.obj", fcfg);
-  trace::TraceInput in;
-  in.target_V = f.V;
-  in.F = f.F;
-  in.uv = f.uv;
-  in.spacing_mm = f.channels.spacing_mm;
-  in.sigma_min = f.range.sigma_min;
-  in.sigma_max = f.range.sigma_max;
-  in.source = "lilium";
-  const trace::TraceResult r = trace::run_trace(in, trace_config());
+  const LiliumTrace lt = trace_lilium(300.0);
+  const flatten::FlattenResult& f = lt.flat;
+  const trace::TraceResult& r = lt.trace;
   const auto& t = r.report;
   std::printf("[trace lilium] %d walls, %d channels (%d fed), %d loops broken, singular points %d, forks %d, "
               "min angle tube %.2f wall %.2f deg, wall fraction %.4f (asked %.4f), cells within 10 %%: %d of %d "
@@ -164,12 +179,7 @@ TEST_CASE("trace: Lilium (flattened at 300 mm) gives fed channels, a quality she
     for (int k = 0; k < 3; ++k) p[k] = r.sheet.V.row(r.sheet.F(face, k)).transpose();
     const Vec2 c = (p[0] + p[1] + p[2]) / 3.0;
     if (std::hypot(c.x() - t.min_angle_wall_at[0], c.y() - t.min_angle_wall_at[1]) > 1e-9) continue;
-    double amin = 180;
-    for (int k = 0; k < 3; ++k) {
-      const Vec2 u = p[(k + 1) % 3] - p[k], v = p[(k + 2) % 3] - p[k];
-      amin = std::min(amin, std::atan2(std::abs(u.x() * v.y() - u.y() * v.x()), u.dot(v)) * 180 / M_PI);
-    }
-    found = std::abs(amin - t.min_angle_wall_deg) < 1e-9;
+    found = std::abs(testing::min_angle_deg(r.sheet, face) - t.min_angle_wall_deg) < 1e-9;
   }
   CHECK(found);
   CHECK(std::abs(t.wall_area_fraction - t.wall_fraction_asked) <= 0.03 * t.wall_fraction_asked);
@@ -196,22 +206,9 @@ TEST_CASE("trace: Lilium at 290 and 310 mm drops the walls that hug the boundary
   // At these sizes a few traced walls are chords across bends of the boundary, a millimetre or two inside
   // it, meeting it at 6-12 degrees at both ends; kept, they forced wall triangles of 6.1 (290 mm) and
   // 12.2 degrees (310 mm).
-  const mesh::TriMesh lilium = mesh::read_mesh(testing::shared_data("lilium.obj"));
   for (const double size : {290.0, 310.0}) {
-    Json fuser;
-    fuser["target"]["size_mm"] = size;
-    const Json fcfg = resolve_config(flatten::default_config(), fuser, flatten::config_rules(), "test");
-    const flatten::FlattenResult f = flatten::run_flatten(lilium.V, lilium.F, "lilium.obj", fcfg);
-    trace::TraceInput in;
-    in.target_V = f.V;
-    in.F = f.F;
-    in.uv = f.uv;
-    in.spacing_mm = f.channels.spacing_mm;
-    in.sigma_min = f.range.sigma_min;
-    in.sigma_max = f.range.sigma_max;
-    in.source = "lilium";
-    const trace::TraceResult r = trace::run_trace(in, trace_config());
-    const auto& t = r.report;
+    const LiliumTrace lt = trace_lilium(size);
+    const auto& t = lt.trace.report;
     std::printf("[trace lilium %.0f mm] %d walls, %d dropped along the boundary, %d ends trimmed, min angle tube %.2f "
                 "wall %.2f deg, %d channels (%d fed), wall fraction %.4f (asked %.4f)\n",
                 size, t.walls, t.contours_along_boundary, t.ends_trimmed, t.min_angle_tube_deg, t.min_angle_wall_deg,
