@@ -60,8 +60,8 @@ FlattenEnergy::FlattenEnergy(const MatX3& V, const MatX3i& F, std::vector<Stenci
       pair_nodes_[6 * p + k] = F(stencil_[p].i, k);
       pair_nodes_[6 * p + 3 + k] = F(stencil_[p].j, k);
     }
-  face_colours_ = solve::colour_elements(face_nodes_, 3, num_vertices_);
-  pair_colours_ = solve::colour_elements(pair_nodes_, 6, num_vertices_);
+  face_schedule_ = solve::block_schedule(face_nodes_, 3, num_vertices_);
+  pair_schedule_ = solve::block_schedule(pair_nodes_, 6, num_vertices_);
   scatter_.build(num_vertices_, {{&face_nodes_, 3}, {&pair_nodes_, 6}}, 2);
   x_ = VecX::Zero(2 * num_vertices_);
 }
@@ -233,60 +233,49 @@ FlattenTerms FlattenEnergy::terms() {
 void FlattenEnergy::gradient(VecX& g) {
   ensure_cache();
   g.setZero(num_vars());
-  for (const auto& col : face_colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index f = col[i];
-      const FaceLocal r = face_terms(svd_[f], area_[f], total_area_, sigma_min_, sigma_max_,
-                                     shape_.empty() ? nullptr : &shape_[f], weights_.bending, 1);
-      const Vec6 g6 = jac_map(f).transpose() * r.g;
-      for (int k = 0; k < 3; ++k) g.segment<2>(2 * F_(f, k)) += g6.segment<2>(2 * k);
-    });
-  }
-  for (const auto& col : pair_colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const StencilPair& sp = stencil_[col[i]];
-      const PairLocal r = pair_terms(svd_[sp.i], svd_[sp.j], sp.w, weights_.stretch, weights_.direction, 1);
-      const Vec6 ga = jac_map(sp.i).transpose() * r.g.head<4>();
-      const Vec6 gb = jac_map(sp.j).transpose() * r.g.tail<4>();
-      for (int k = 0; k < 3; ++k) {
-        g.segment<2>(2 * F_(sp.i, k)) += ga.segment<2>(2 * k);
-        g.segment<2>(2 * F_(sp.j, k)) += gb.segment<2>(2 * k);
-      }
-    });
-  }
+  parallel_for_phases(face_schedule_, [&](Index f) {
+    const FaceLocal r = face_terms(svd_[f], area_[f], total_area_, sigma_min_, sigma_max_,
+                                   shape_.empty() ? nullptr : &shape_[f], weights_.bending, 1);
+    const Vec6 g6 = jac_map(f).transpose() * r.g;
+    for (int k = 0; k < 3; ++k) g.segment<2>(2 * F_(f, k)) += g6.segment<2>(2 * k);
+  });
+  parallel_for_phases(pair_schedule_, [&](Index p) {
+    const StencilPair& sp = stencil_[p];
+    const PairLocal r = pair_terms(svd_[sp.i], svd_[sp.j], sp.w, weights_.stretch, weights_.direction, 1);
+    const Vec6 ga = jac_map(sp.i).transpose() * r.g.head<4>();
+    const Vec6 gb = jac_map(sp.j).transpose() * r.g.tail<4>();
+    for (int k = 0; k < 3; ++k) {
+      g.segment<2>(2 * F_(sp.i, k)) += ga.segment<2>(2 * k);
+      g.segment<2>(2 * F_(sp.j, k)) += gb.segment<2>(2 * k);
+    }
+  });
 }
 
 void FlattenEnergy::hessian(std::vector<double>& values, bool project) {
   ensure_cache();
   const auto& pat = scatter_.pattern();
   values.assign(static_cast<std::size_t>(pat.nnz()), 0.0);
-  for (const auto& col : face_colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index f = col[i];
-      const FaceLocal r = face_terms(svd_[f], area_[f], total_area_, sigma_min_, sigma_max_,
-                                     shape_.empty() ? nullptr : &shape_[f], weights_.bending, 2);
-      // Projection in J-space (4x4): H = L^T H_J L is PSD whenever H_J is, at a fraction of the cost.
-      Mat4 HJ = r.h;
-      if (project) solve::project_psd(HJ);
-      const Eigen::Matrix<double, 4, 6> L = jac_map(f);
-      const Mat6 H = L.transpose() * HJ * L;
-      scatter_.scatter<3, 2>(0, f, H, &face_nodes_[3 * f], values.data());
-    });
-  }
-  for (const auto& col : pair_colours_) {
-    parallel_for(static_cast<Index>(col.size()), [&](Index i) {
-      const Index p = col[i];
-      const StencilPair& sp = stencil_[p];
-      // Projected: the Gauss-Newton Hessian of the pair (PSD, and far cheaper than an 8x8 eigensolve).
-      const PairLocal r = pair_terms(svd_[sp.i], svd_[sp.j], sp.w, weights_.stretch, weights_.direction, project ? 3 : 2);
-      const Mat8& HJ = r.h;
-      Eigen::Matrix<double, 8, 12> L = Eigen::Matrix<double, 8, 12>::Zero();
-      L.topLeftCorner<4, 6>() = jac_map(sp.i);
-      L.bottomRightCorner<4, 6>() = jac_map(sp.j);
-      const Mat12 H = L.transpose() * HJ * L;
-      scatter_.scatter<6, 2>(1, p, H, &pair_nodes_[6 * p], values.data());
-    });
-  }
+  parallel_for_phases(face_schedule_, [&](Index f) {
+    const FaceLocal r = face_terms(svd_[f], area_[f], total_area_, sigma_min_, sigma_max_,
+                                   shape_.empty() ? nullptr : &shape_[f], weights_.bending, 2);
+    // Projection in J-space (4x4): H = L^T H_J L is PSD whenever H_J is, at a fraction of the cost.
+    Mat4 HJ = r.h;
+    if (project) solve::project_psd(HJ);
+    const Eigen::Matrix<double, 4, 6> L = jac_map(f);
+    const Mat6 H = L.transpose() * HJ * L;
+    scatter_.scatter<3, 2>(0, f, H, &face_nodes_[3 * f], values.data());
+  });
+  parallel_for_phases(pair_schedule_, [&](Index p) {
+    const StencilPair& sp = stencil_[p];
+    // Projected: the Gauss-Newton Hessian of the pair (PSD, and far cheaper than an 8x8 eigensolve).
+    const PairLocal r = pair_terms(svd_[sp.i], svd_[sp.j], sp.w, weights_.stretch, weights_.direction, project ? 3 : 2);
+    const Mat8& HJ = r.h;
+    Eigen::Matrix<double, 8, 12> L = Eigen::Matrix<double, 8, 12>::Zero();
+    L.topLeftCorner<4, 6>() = jac_map(sp.i);
+    L.bottomRightCorner<4, 6>() = jac_map(sp.j);
+    const Mat12 H = L.transpose() * HJ * L;
+    scatter_.scatter<6, 2>(1, p, H, &pair_nodes_[6 * p], values.data());
+  });
 }
 
 }  // namespace inflatable::flatten

@@ -16,7 +16,6 @@
 
 namespace inflatable::sheet {
 
-using solve::colour_elements;
 using solve::CompensatedSum;
 
 double channel_width_estimate(const SheetMesh& mesh) {
@@ -90,8 +89,7 @@ void InflatableSheet::build_topology() {
       elem_nodes_[3 * f + k] = top_[mesh_.F(f, k)];
       elem_nodes_[3 * (m + f) + k] = bottom_[mesh_.F(f, k)];
     }
-  colours_ = colour_elements(elem_nodes_, 3, num_nodes_);
-  solve::sort_colours(colours_, elem_nodes_, 3);  // inside a colour, elements in the spatial order
+  schedule_ = solve::block_schedule(elem_nodes_, 3, num_nodes_);
   build_hinges();
   scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, kHingeNodes}});
 
@@ -153,7 +151,7 @@ void InflatableSheet::build_rest() {
 void InflatableSheet::build_hinges() {
   hinge_nodes_.clear();
   hinge_kappa_.clear();
-  hinge_colours_.clear();
+  hinge_schedule_.clear();
   if (!(physics_.bending_stiffness > 0)) return;
   // Interior edges: the face that has the edge as (a -> b) in its counter-clockwise order holds the
   // opposite corner x2, the face with (b -> a) holds x3.
@@ -173,8 +171,7 @@ void InflatableSheet::build_hinges() {
     if (!mesh_.fused[a] || !mesh_.fused[b]) continue;
     for (int n : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)}) hinge_nodes_.push_back(n);
   }
-  hinge_colours_ = colour_elements(hinge_nodes_, kHingeNodes, num_nodes_);
-  solve::sort_colours(hinge_colours_, hinge_nodes_, kHingeNodes);
+  hinge_schedule_ = solve::block_schedule(hinge_nodes_, kHingeNodes, num_nodes_);
 }
 
 void InflatableSheet::update_hinge_stiffness() {
@@ -313,7 +310,7 @@ EnergyTerms InflatableSheet::energy(const VecX& x) const {
 void InflatableSheet::gradient(const VecX& x, VecX& g) const {
   const Index m = mesh_.num_faces();
   g.setZero(num_vars());
-  parallel_for_groups(colours_, [&](Index e) {
+  parallel_for_phases(schedule_, [&](Index e) {
     const Index f = e < m ? e : e - m;
     const Mat3 X = corners(x, e);
     Vec9 ge, gp;
@@ -325,7 +322,7 @@ void InflatableSheet::gradient(const VecX& x, VecX& g) const {
     const int* nd = &elem_nodes_[3 * e];
     for (int k = 0; k < 3; ++k) g.segment<3>(3 * nd[k]) += ge.segment<3>(3 * k);
   });
-  parallel_for_groups(hinge_colours_, [&](Index h) {
+  parallel_for_phases(hinge_schedule_, [&](Index h) {
     Vec18 gh;
     crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], &gh, nullptr);
     const int* nd = &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)];
@@ -343,7 +340,7 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
   const Index m = mesh_.num_faces();
   const auto& pat = scatter_.pattern();
   if (static_cast<Index>(values.size()) != pat.nnz()) values.assign(static_cast<std::size_t>(pat.nnz()), 0.0);
-  parallel_for_groups(colours_, [&](Index e) {
+  parallel_for_phases(schedule_, [&](Index e) {
     const Index f = e < m ? e : e - m;
     const Mat3 X = corners(x, e);
     Mat9 He, Hp;
@@ -355,7 +352,7 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
     He *= scale;
     scatter_.scatter<3>(0, e, He, &elem_nodes_[3 * e], values.data());
   });
-  parallel_for_groups(hinge_colours_, [&](Index h) {
+  parallel_for_phases(hinge_schedule_, [&](Index h) {
     Mat18 Hh;
     crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh, project);
     Hh *= scale;

@@ -85,4 +85,71 @@ void sort_colours(std::vector<std::vector<Index>>& colours, const std::vector<in
     std::stable_sort(col.begin(), col.end(), [&](Index a, Index b) { return first_node(a) < first_node(b); });
 }
 
+TaskPhases block_schedule(const std::vector<int>& nodes, int k, Index num_nodes, Index min_block_elements,
+                          int max_blocks) {
+  if (k <= 0) throw_internal("block_schedule: k must be positive");
+  const Index ne = static_cast<Index>(nodes.size()) / k;
+  TaskPhases phases;
+  if (ne == 0) return phases;
+  auto lo_hi = [&](Index e) {
+    int lo = std::numeric_limits<int>::max(), hi = -1;
+    for (int a = 0; a < k; ++a) {
+      const int v = nodes[static_cast<std::size_t>(k * e + a)];
+      if (v >= 0) {
+        lo = std::min(lo, v);
+        hi = std::max(hi, v);
+      }
+    }
+    return std::pair<int, int>(lo, hi);
+  };
+  // Blocks: cut the node range where the running count of elements (by smallest node) crosses i ne / nb.
+  // Small loops still get up to 8 blocks (of at least 128 elements) so that they run in parallel.
+  const Index nb = std::max<Index>(
+      1, std::min<Index>(max_blocks, std::max<Index>(ne / std::max<Index>(1, min_block_elements), std::min<Index>(8, ne / 128))));
+  std::vector<Index> per_node(static_cast<std::size_t>(num_nodes) + 1, 0);
+  for (Index e = 0; e < ne; ++e) {
+    const int lo = lo_hi(e).first;
+    if (lo != std::numeric_limits<int>::max()) ++per_node[static_cast<std::size_t>(lo)];
+  }
+  std::vector<int> block_of(static_cast<std::size_t>(num_nodes), 0);
+  {
+    Index run = 0;
+    int b = 0;
+    for (Index v = 0; v < num_nodes; ++v) {
+      while (b + 1 < nb && run >= (b + 1) * ne / nb) ++b;
+      block_of[static_cast<std::size_t>(v)] = b;
+      run += per_node[static_cast<std::size_t>(v)];
+    }
+  }
+  std::vector<std::vector<Index>> blocks(static_cast<std::size_t>(nb));
+  std::vector<int> rest_nodes;
+  std::vector<Index> rest;
+  for (Index e = 0; e < ne; ++e) {
+    const auto [lo, hi] = lo_hi(e);
+    if (hi < 0) continue;  // no node: nothing to scatter
+    const int b = block_of[static_cast<std::size_t>(lo)];
+    if (block_of[static_cast<std::size_t>(hi)] == b) {  // blocks are node ranges: lo and hi decide
+      blocks[static_cast<std::size_t>(b)].push_back(e);
+    } else {
+      rest.push_back(e);
+      rest_nodes.insert(rest_nodes.end(), nodes.begin() + k * e, nodes.begin() + k * (e + 1));
+    }
+  }
+  sort_colours(blocks, nodes, k);
+  phases.push_back(std::move(blocks));
+  std::vector<std::vector<Index>> colours = colour_elements(rest_nodes, k, num_nodes);
+  for (auto& col : colours)
+    for (Index& i : col) i = rest[static_cast<std::size_t>(i)];
+  sort_colours(colours, nodes, k);
+  constexpr std::size_t kChunk = 32;
+  for (const auto& col : colours) {
+    std::vector<std::vector<Index>> tasks;
+    for (std::size_t i = 0; i < col.size(); i += kChunk)
+      tasks.emplace_back(col.begin() + static_cast<std::ptrdiff_t>(i),
+                         col.begin() + static_cast<std::ptrdiff_t>(std::min(col.size(), i + kChunk)));
+    phases.push_back(std::move(tasks));
+  }
+  return phases;
+}
+
 }  // namespace inflatable::solve

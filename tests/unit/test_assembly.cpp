@@ -1,5 +1,5 @@
-// Assembly helpers: element colouring, the spatial order, colour sorting, the grouped parallel loop, and the
-// sheet assembler's independence of the thread count.
+// Assembly helpers: element colouring, the spatial order, colour sorting, the block schedule, the phased
+// parallel loop, and the sheet assembler's independence of the thread count.
 #include <catch2/catch.hpp>
 #include <omp.h>
 
@@ -91,36 +91,99 @@ TEST_CASE("sort_colours: every colour sorted by its smallest node, ties in their
   CHECK(colours[1] == std::vector<Index>{3, 5, 0});
 }
 
-TEST_CASE("parallel_for_groups: groups run in order, items once, first exception rethrown", "[assembly]") {
+TEST_CASE("block_schedule: every element once, no shared node inside a phase, blocks swept in node order",
+          "[assembly]") {
+  const sheet::SheetMesh m = testing::straight_channels(6, 2.0, 0.5, 12.0, 0.15, 3);
+  // Nodes numbered in the spatial order, as the sheet numbers them.
+  const std::vector<Index> order = solve::spatial_order(m.V);
+  std::vector<int> rank(order.size());
+  for (std::size_t i = 0; i < order.size(); ++i) rank[static_cast<std::size_t>(order[i])] = static_cast<int>(i);
+  std::vector<int> nodes;
+  for (Index f = 0; f < m.num_faces(); ++f)
+    for (int k = 0; k < 3; ++k) nodes.push_back(rank[static_cast<std::size_t>(m.F(f, k))]);
+  nodes.insert(nodes.end(), {-1, -1, -1});  // an element without nodes is left out
+  const Index ne = m.num_faces() + 1;
+  INFO(m.num_faces() << " triangles");
+  REQUIRE(m.num_faces() >= 4 * 1024);
+  const TaskPhases phases = solve::block_schedule(nodes, 3, m.num_vertices(), 1024, 16);
+  REQUIRE(phases.size() >= 2);
+  // max(ne / 1024, min(8, ne / 128)) blocks, at most 16.
+  CHECK(phases[0].size() == static_cast<std::size_t>(std::min<Index>(16, std::max<Index>(ne / 1024, 8))));
+  std::vector<int> seen(static_cast<std::size_t>(ne), 0);
+  std::size_t straddling = 0;
+  for (std::size_t p = 0; p < phases.size(); ++p) {
+    std::vector<int> owner(static_cast<std::size_t>(m.num_vertices()), -1);
+    for (std::size_t t = 0; t < phases[p].size(); ++t) {
+      int last_lo = -1;
+      for (const Index e : phases[p][t]) {
+        ++seen[static_cast<std::size_t>(e)];
+        if (p > 0) ++straddling;
+        const int lo = *std::min_element(&nodes[static_cast<std::size_t>(3 * e)], &nodes[static_cast<std::size_t>(3 * e + 3)]);
+        CHECK(lo >= last_lo);  // each task in the order of the smallest node
+        last_lo = lo;
+        for (int k = 0; k < 3; ++k) {
+          int& o = owner[static_cast<std::size_t>(nodes[static_cast<std::size_t>(3 * e + k)])];
+          CHECK((o < 0 || o == static_cast<int>(t)));  // no node shared with another task of this phase
+          o = static_cast<int>(t);
+        }
+      }
+    }
+  }
+  for (Index e = 0; e + 1 < ne; ++e) CHECK(seen[static_cast<std::size_t>(e)] == 1);
+  CHECK(seen.back() == 0);
+  // The blocks are compact patches: on this narrow sheet, in blocks of about 600 triangles, 15 % of the
+  // elements straddle two (3.7 % on bench-simulate's 400 000-DoF sheet); nearly all would in a random order.
+  INFO(straddling << " of " << m.num_faces() << " elements straddle two blocks");
+  CHECK(straddling < static_cast<std::size_t>(m.num_faces() / 5));
+  // Fewer elements than one block: one task, nothing left over; no elements: no phases.
+  const std::vector<int> two{0, 1, 2, 2, 3, 0};
+  const TaskPhases small = solve::block_schedule(two, 3, 4);
+  REQUIRE(small.size() == 1);
+  CHECK(small[0] == std::vector<std::vector<Index>>{{0, 1}});
+  CHECK(solve::block_schedule({}, 3, 4).empty());
+}
+
+TEST_CASE("parallel_for_phases: phases in order, items once and in task order, first exception rethrown",
+          "[assembly]") {
   ThreadCount threads(2);
-  const Index n = 5000;
-  std::vector<std::vector<Index>> groups(3);
-  for (Index i = 0; i < 3 * n; ++i) groups[static_cast<std::size_t>(i / n)].push_back(i);
+  const Index n = 3000;
+  // Phase p has tasks of 100 items each; item i of phase p > 0 reads what phase p - 1 wrote at i - n, and each
+  // task checks that its items run in its order.
+  TaskPhases phases(3);
+  for (Index i = 0; i < 3 * n; ++i) {
+    auto& ph = phases[static_cast<std::size_t>(i / n)];
+    if ((i % n) % 100 == 0) ph.emplace_back();
+    ph.back().push_back(i);
+  }
+  std::reverse(phases[1].begin(), phases[1].end());
   std::vector<int> value(static_cast<std::size_t>(3 * n), 0), visits(value.size(), 0);
-  // Item i of group g > 0 reads what group g - 1 wrote at i - n: the barrier between groups makes it
-  // visible, and a reversed item order inside the group does not matter.
-  std::reverse(groups[1].begin(), groups[1].end());
-  parallel_for_groups(groups, [&](Index i) {
+  std::vector<Index> last(static_cast<std::size_t>(3 * n / 100), -1);
+  bool ordered = true;
+  parallel_for_phases(phases, [&](Index i) {
     ++visits[static_cast<std::size_t>(i)];
+    Index& l = last[static_cast<std::size_t>(i / 100)];
+    if (l >= i) ordered = false;
+    l = i;
     value[static_cast<std::size_t>(i)] = i < n ? 1 : value[static_cast<std::size_t>(i - n)] + 1;
   });
+  CHECK(ordered);
   CHECK(std::all_of(visits.begin(), visits.end(), [](int v) { return v == 1; }));
   for (Index i = 0; i < 3 * n; ++i) CHECK(value[static_cast<std::size_t>(i)] == 1 + i / n);
-
   std::vector<int> after(static_cast<std::size_t>(n), 0);
-  CHECK_THROWS_WITH(parallel_for_groups(groups,
+  CHECK_THROWS_WITH(parallel_for_phases(phases,
                                         [&](Index i) {
                                           if (i == 17) throw std::runtime_error("item 17");
                                           if (i >= 2 * n) after[static_cast<std::size_t>(i - 2 * n)] = 1;
                                         }),
                     "item 17");
-  // The groups after the failing one were skipped.
   CHECK(std::count(after.begin(), after.end(), 1) == 0);
-  parallel_for_groups(std::vector<std::vector<Index>>{}, [](Index) {});  // no groups: no-op
+  parallel_for_phases(TaskPhases{}, [](Index) {});
 }
 
 TEST_CASE("sheet assembly: gradient and Hessian are bit-identical on one and two threads", "[assembly][sheet]") {
   const sheet::SheetMesh m = testing::straight_channels(3, 2.0, 0.6, 8.0, 0.3, 3);
+  // Enough triangles for several blocks and straddling elements in the schedule (solve::block_schedule).
+  REQUIRE(2 * m.num_faces() >= 1024);
   sheet::SheetPhysics ph;
   ph.pressure = 0.2;
   ph.compression_eps = 1e-4;

@@ -29,23 +29,28 @@ void parallel_for(Index n, Body&& body) {
   if (error) std::rethrow_exception(error);
 }
 
-// body(groups[g][i]) for every group in order, each group's items in parallel (static schedule), inside ONE
-// parallel region with a barrier between groups: the colour loops of the assemblers (a group = a colour,
-// whose elements share no node) without a fork and join per colour. Exception-safe like parallel_for (the
-// remaining groups are skipped after the first exception).
+// A race-free schedule of an element loop: phases run one after the other (barrier between them); the tasks
+// of one phase run in parallel (dynamic schedule), the items of one task in their order on one thread.
+// Built by solve::block_schedule.
+using TaskPhases = std::vector<std::vector<std::vector<Index>>>;
+
+// body(item) for every item of every task of every phase, exception-safe like parallel_for (the remaining
+// tasks are skipped after the first exception). Every item's position in its task and the phase
+// order are fixed, so a body that only adds into memory no other task of its phase touches gives the same
+// bits on any number of threads.
 template <class Body>
-void parallel_for_groups(const std::vector<std::vector<Index>>& groups, Body&& body) {
+void parallel_for_phases(const TaskPhases& phases, Body&& body) {
   std::exception_ptr error;
   std::mutex error_mutex;
   std::atomic<bool> failed{false};
 #pragma omp parallel
-  for (const auto& group : groups) {
-    const Index n = static_cast<Index>(group.size());
-#pragma omp for schedule(static)
-    for (Index i = 0; i < n; ++i) {
+  for (const auto& phase : phases) {
+    const Index nt = static_cast<Index>(phase.size());
+#pragma omp for schedule(dynamic, 1)
+    for (Index t = 0; t < nt; ++t) {
       if (failed.load(std::memory_order_relaxed)) continue;
       try {
-        body(group[static_cast<std::size_t>(i)]);
+        for (const Index i : phase[static_cast<std::size_t>(t)]) body(i);
       } catch (...) {
         std::lock_guard<std::mutex> lock(error_mutex);
         if (!error) error = std::current_exception();

@@ -24,6 +24,7 @@
 #pragma once
 #include <vector>
 
+#include "inflatable/core/parallel.hpp"
 #include "inflatable/core/types.hpp"
 #include "inflatable/geometry/dual_laplacian.hpp"
 #include "inflatable/geometry/svd2.hpp"
@@ -92,7 +93,7 @@ class FlattenEnergy {
   bool cache_valid_ = false;
   std::vector<geometry::Svd2Derivatives> svd_;
   std::vector<int> face_nodes_, pair_nodes_;
-  std::vector<std::vector<Index>> face_colours_, pair_colours_;
+  TaskPhases face_schedule_, pair_schedule_;  // race-free parallel order of the element loops
   solve::BlockScatter scatter_;
 };
 

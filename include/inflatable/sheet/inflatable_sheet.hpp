@@ -17,6 +17,7 @@
 #include <array>
 #include <vector>
 
+#include "inflatable/core/parallel.hpp"
 #include "inflatable/sheet/bending.hpp"
 #include "inflatable/sheet/membrane.hpp"
 #include "inflatable/sheet/sheet_mesh.hpp"
@@ -119,12 +120,12 @@ class InflatableSheet {
   std::vector<char> wall_face_;
   std::vector<int> elem_nodes_;          // 2m x 3
   std::vector<RestTriangle> rest_;       // m (shared by both copies)
-  std::vector<std::vector<Index>> colours_;  // element indices per colour (no shared node inside a colour)
+  TaskPhases schedule_;                  // race-free parallel order of the element loops (solve::block_schedule)
   // Crease pairs (only when physics.bending_stiffness > 0): per interior edge with both corners fused, 6
   // nodes (edge x0 x1, top opposite corners, bottom opposite corners; bending.hpp) and the stiffness kappa.
   std::vector<int> hinge_nodes_;
   std::vector<double> hinge_kappa_;
-  std::vector<std::vector<Index>> hinge_colours_;
+  TaskPhases hinge_schedule_;
   std::vector<int> att_nodes_;           // attraction: node per attracted vertex
   std::vector<Vec3> att_targets_;
   std::vector<double> att_weights_;
