@@ -278,26 +278,29 @@ Mat36 InflatableSheet::hinge_corners(const VecX& x, Index h) const {
 
 EnergyTerms InflatableSheet::energy(const VecX& x) const {
   const Index m = mesh_.num_faces();
-  const int nt = num_threads();
-  std::vector<CompensatedSum> mem(static_cast<std::size_t>(nt)), pre(static_cast<std::size_t>(nt));
-  parallel_for(2 * m, [&](Index e) {
-    const int t = this_thread_index();
+  // Sums per fixed chunk of elements, combined in chunk order: the same bits on any number of threads, so a
+  // line search takes the same decisions (and a run reaches the same state) whatever the core count.
+  constexpr Index kChunk = 512;
+  struct Sums {
+    CompensatedSum mem, pre;
+  };
+  const auto elem = parallel_chunk_accumulate<Sums>(2 * m, kChunk, [&](Index e, Sums& s) {
     const Index f = e < m ? e : e - m;
     const Mat3 X = corners(x, e);
-    mem[t].add(membrane_element(X, rest_[f], params(f), nullptr, nullptr));
-    if (!wall_face_[f]) pre[t].add(pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, nullptr));
+    s.mem.add(membrane_element(X, rest_[f], params(f), nullptr, nullptr));
+    if (!wall_face_[f]) s.pre.add(pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, nullptr));
   });
-  std::vector<CompensatedSum> ben(static_cast<std::size_t>(nt));
-  parallel_for(static_cast<Index>(hinge_kappa_.size()), [&](Index h) {
-    ben[this_thread_index()].add(crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, nullptr));
-  });
+  const auto ben = parallel_chunk_accumulate<CompensatedSum>(
+      static_cast<Index>(hinge_kappa_.size()), kChunk, [&](Index h, CompensatedSum& s) {
+        s.add(crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, nullptr));
+      });
   EnergyTerms terms;
   CompensatedSum sm, sp, sa, sb;
-  for (int t = 0; t < nt; ++t) {
-    sm.add(mem[t].value());
-    sp.add(pre[t].value());
-    sb.add(ben[t].value());
+  for (const Sums& s : elem) {
+    sm.add(s.mem.value());
+    sp.add(s.pre.value());
   }
+  for (const CompensatedSum& s : ben) sb.add(s.value());
   terms.bending = sb.value();
   for (std::size_t i = 0; i < att_nodes_.size(); ++i)
     sa.add(attraction_vertex(x.segment<3>(3 * att_nodes_[i]), att_targets_[i], att_weights_[i], nullptr, nullptr));

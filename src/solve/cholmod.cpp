@@ -39,6 +39,8 @@ namespace {
 //   omp_set_dynamic is no alternative: OpenBLAS splits its work for the threads it asked for and spins
 //   forever when the runtime hands it fewer.
 // - n > 1 inside a parallel region (a host teams region may not be nested there): as n = 1.
+// - Only one thread allowed (omp_get_max_threads() == 1) outside any region: a host teams region with
+//   thread_limit 1, for the same reason.
 template <class F>
 auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
   const int cores = std::max(1, omp_get_num_procs());
@@ -57,6 +59,13 @@ auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
       omp_set_max_active_levels(saved_levels);
       return result;
     }
+    if (omp_get_level() == 0) {
+      // One thread in all (OMP_NUM_THREADS=1): CHOLMOD's num_threads(4) loops would still open 4 threads
+      // (the 33 000-DoF factorization 240 ms instead of 50 ms on two cores); a one-thread limit caps them.
+#pragma omp teams num_teams(1) thread_limit(1)
+      { result = f(); }
+      return result;
+    }
     return f();
   }
   const int saved = omp_get_max_threads();
@@ -73,8 +82,11 @@ auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
 template <class F>
 void run_two(F&& f) {
   if (omp_in_parallel() || omp_get_max_threads() < 2 || omp_get_num_procs() < 2) {
-    f(0);
-    f(1);
+    with_cholmod_threads(1, [&] {
+      f(0);
+      f(1);
+      return 0;
+    });
     return;
   }
   const int saved_levels = omp_get_max_active_levels();
@@ -394,7 +406,7 @@ void CholmodSolver::switch_to_permuted() {
   for (size_t k = 0; k < n; ++k) inv[static_cast<size_t>(m.perm[k])] = static_cast<SuiteSparse_long>(k);
   SplitPlan plan;
   bool split = false;
-  if (split_ && blas_threads_ != 1 && m.n >= kSplitMinDof && omp_get_num_procs() >= 2 && omp_get_max_threads() >= 2) {
+  if (split_ && blas_threads_ != 1 && m.n >= kSplitMinDof) {
     // The upper triangle of P A P^T by columns (rows only), for the elimination tree.
     std::vector<SuiteSparse_long> ptr(n + 1, 0), idx(nnz);
     for (size_t j = 0; j < n; ++j)

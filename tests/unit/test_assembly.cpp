@@ -1,5 +1,5 @@
 // Assembly helpers: element colouring, the spatial order, colour sorting, the block schedule, the phased
-// parallel loop, and the sheet assembler's independence of the thread count.
+// parallel loop, the chunked reduction, and the sheet assembler's independence of the thread count.
 #include <catch2/catch.hpp>
 #include <omp.h>
 
@@ -180,7 +180,37 @@ TEST_CASE("parallel_for_phases: phases in order, items once and in task order, f
   parallel_for_phases(TaskPhases{}, [](Index) {});
 }
 
-TEST_CASE("sheet assembly: gradient and Hessian are bit-identical on one and two threads", "[assembly][sheet]") {
+TEST_CASE("parallel_chunk_accumulate: fixed chunks, items once and in order, the same sums on any thread count",
+          "[assembly]") {
+  const Index n = 10007, chunk = 512;
+  struct Acc {
+    std::vector<Index> items;
+    double sum = 0;
+  };
+  std::vector<std::vector<Acc>> runs;
+  for (int t : {1, 2, 3}) {
+    ThreadCount threads(t);
+    runs.push_back(parallel_chunk_accumulate<Acc>(n, chunk, [](Index i, Acc& a) {
+      a.items.push_back(i);
+      a.sum += 1.0 / static_cast<double>(i + 1);  // not associative in floating point
+    }));
+  }
+  REQUIRE(runs[0].size() == static_cast<std::size_t>((n + chunk - 1) / chunk));
+  Index next = 0;
+  for (const Acc& a : runs[0])
+    for (Index i : a.items) CHECK(i == next++);
+  CHECK(next == n);
+  for (std::size_t r = 1; r < runs.size(); ++r) {
+    REQUIRE(runs[r].size() == runs[0].size());
+    for (std::size_t c = 0; c < runs[0].size(); ++c) {
+      CHECK(runs[r][c].items == runs[0][c].items);
+      CHECK(runs[r][c].sum == runs[0][c].sum);
+    }
+  }
+  CHECK(parallel_chunk_accumulate<Acc>(0, chunk, [](Index, Acc&) {}).empty());
+}
+
+TEST_CASE("sheet assembly: energy, gradient and Hessian are bit-identical on one, two and three threads", "[assembly][sheet]") {
   const sheet::SheetMesh m = testing::straight_channels(3, 2.0, 0.6, 8.0, 0.3, 3);
   // Enough triangles for several blocks and straddling elements in the schedule (solve::block_schedule).
   REQUIRE(2 * m.num_faces() >= 1024);
@@ -202,15 +232,20 @@ TEST_CASE("sheet assembly: gradient and Hessian are bit-identical on one and two
     s.hessian(x, h);
     s.hessian(x, hp, 1.0, true);
   };
-  VecX g1, g2;
-  std::vector<double> h1, h2, hp1, hp2;
-  double e1 = 0, e2 = 0;
+  VecX g1, g2, g3;
+  std::vector<double> h1, h2, h3, hp1, hp2, hp3;
+  double e1 = 0, e2 = 0, e3 = 0;
   evaluate(1, g1, h1, hp1, e1);
   evaluate(2, g2, h2, hp2, e2);
+  evaluate(3, g3, h3, hp3, e3);
   CHECK(g1.norm() > 0);
   CHECK((g1 - g2).cwiseAbs().maxCoeff() == 0.0);
+  CHECK((g1 - g3).cwiseAbs().maxCoeff() == 0.0);
   CHECK(h1 == h2);
+  CHECK(h1 == h3);
   CHECK(hp1 == hp2);
-  // The energy's per-thread compensated sums differ in grouping only.
-  CHECK(e1 == Approx(e2).epsilon(1e-14));
+  CHECK(hp1 == hp3);
+  CHECK(e1 != 0.0);
+  CHECK(e1 == e2);
+  CHECK(e1 == e3);
 }

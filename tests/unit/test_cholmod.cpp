@@ -1,7 +1,7 @@
 // CholmodSolver: the same factorization and solution (to round-off) whatever its thread setting (serialised, automatic,
 // host teams region with a thread limit, or called from inside a parallel region), and a non-positive-
-// definite matrix reported as such on every path, and the split factorization (two halves on two cores)
-// equal to the whole one.
+// definite matrix reported as such on every path, and the split factorization (two halves on two cores, or
+// one after the other on one, with the same bits) equal to the whole one.
 #include <catch2/catch.hpp>
 #include <omp.h>
 
@@ -167,7 +167,7 @@ TEST_CASE("CHOLMOD solves a matrix with distinct entries to round-off under ever
 
 TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and definiteness", "[solve][unit]") {
   // 150 x 150 grid: 22 500 unknowns, above kSplitMinDof, so the default solver splits its nested-dissection
-  // tree into two halves and a dense separator (cholmod.cpp: plan_split) when two cores are there.
+  // tree into two halves and a dense separator (cholmod.cpp: plan_split), on any number of cores.
   SparsityPattern pat;
   std::vector<double> val;
   weighted_grid(150, 1e-3, pat, val);
@@ -181,12 +181,10 @@ TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and 
     REQUIRE(whole.factorize(val, shift));
     REQUIRE(split.factorize(val, shift));
     CHECK_FALSE(whole.split_active());
-    if (omp_get_num_procs() >= 2 && omp_get_max_threads() >= 2) {
-      CHECK(split.split_active());
-      // A separator of the order of the grid's side (a nested-dissection cut), not the whole matrix.
-      CHECK(split.split_separator() > 0);
-      CHECK(split.split_separator() < 2 * 150);
-    }
+    CHECK(split.split_active());
+    // A separator of the order of the grid's side (a nested-dissection cut), not the whole matrix.
+    CHECK(split.split_separator() > 0);
+    CHECK(split.split_separator() < 2 * 150);
     VecX x_whole, x_split;
     whole.solve(b, x_whole);
     split.solve(b, x_split);
@@ -206,6 +204,23 @@ TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and 
   split.solve(b, x_ref);
   REQUIRE(solve_in_parallel_region(split, val, 0.25, b, x_par));
   CHECK((x_par - x_ref).norm() <= 1e-13 * x_ref.norm());
+
+  // With one OpenMP thread the halves run one after the other: the same split and the same bits, so a
+  // solve does not depend on the core count.
+  {
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(1);
+    CholmodSolver one;
+    one.analyze(pat);
+    const bool ok = one.factorize(val, 0.25);
+    VecX x_one;
+    if (ok) one.solve(b, x_one);
+    omp_set_num_threads(saved);
+    REQUIRE(ok);
+    CHECK(one.split_active());
+    CHECK(one.split_separator() == split.split_separator());
+    CHECK((x_one - x_ref).cwiseAbs().maxCoeff() == 0.0);
+  }
 }
 
 TEST_CASE("CHOLMOD's split factorization handles a matrix of independent blocks", "[solve][unit]") {
@@ -233,6 +248,6 @@ TEST_CASE("CHOLMOD's split factorization handles a matrix of independent blocks"
   s.solve(b, x);
   CHECK((apply(pat, val, 0.0, x) - b).norm() <= 1e-11 * b.norm());
   // The second block hangs beside the first one's separator chain and goes to one half whole.
-  if (omp_get_num_procs() >= 2 && omp_get_max_threads() >= 2) CHECK(s.split_active());
+  CHECK(s.split_active());
   CHECK_FALSE(s.factorize(val, -100.0));
 }

@@ -2,9 +2,12 @@
 // between levels is exact for affine deformations, and the multilevel solve reaches the same equilibrium
 // as the direct one. (Whether it is faster depends on the size: scripts/bench-simulate.)
 #include <catch2/catch.hpp>
+#include <omp.h>
+
 #include <cmath>
 
 #include "inflatable/sheet/mesher.hpp"
+#include "inflatable/solve/cholmod.hpp"
 #include "inflatable/simulate/simulate.hpp"
 #include "../support/channel_layout.hpp"
 #include "../support/sheet_angles.hpp"
@@ -92,4 +95,36 @@ TEST_CASE("simulate's mesh.wall_min_angle reaches the mesher", "[simulate][valid
   INFO("smallest wall angle: outline only " << plain << " deg, refined " << refined << " deg");
   CHECK(plain < 15.0);
   CHECK(refined >= 20.0 - 1e-6);
+}
+
+TEST_CASE("an inflation takes the same path to the same bits on one and on two threads", "[simulate][multilevel]") {
+  // A coarse level and a fine level above kSplitMinDof (the split factorization runs its halves at the same
+  // time on two threads, one after the other on one): energies, gradients, Hessians and factors have the same
+  // bits, so every line-search decision and the equilibrium do too.
+  simulate::SimulateInput in;
+  in.layout = testing::channel_layout(3, 4.0, 2.0, 30.0, 1.0);
+  const Json user = Json::parse(R"({"mesh": {"auto_edges_per_channel": 8}, "multilevel": {"min_dof": 0}})");
+  const Json cfg = resolve_config(simulate::default_config(), user, simulate::config_rules(), "test");
+  auto run = [&](int threads) {
+    const int saved = omp_get_max_threads();
+    omp_set_num_threads(threads);
+    simulate::SimulateResult r = simulate::run_simulate(in, cfg);
+    omp_set_num_threads(saved);
+    return r;
+  };
+  const simulate::SimulateResult one = run(1), two = run(2);
+  REQUIRE(two.report.status == solve::NewtonStatus::Converged);
+  REQUIRE(two.sim_dof >= solve::CholmodSolver::kSplitMinDof);
+  REQUIRE(!two.levels.empty());
+  REQUIRE(one.levels.size() == two.levels.size());
+  INFO(two.levels.back().iterations << " + " << two.report.iterations << " fine iterations, " << two.sim_dof
+                                << " DoF, split separator " << two.report.split_separator);
+  CHECK(two.report.split_separator > 0);
+  CHECK(one.report.split_separator == two.report.split_separator);
+  for (std::size_t k = 0; k < two.levels.size(); ++k) CHECK(one.levels[k].iterations == two.levels[k].iterations);
+  CHECK(one.report.iterations == two.report.iterations);
+  CHECK(one.report.factorizations == two.report.factorizations);
+  CHECK(one.report.energy == two.report.energy);
+  REQUIRE(one.x.size() == two.x.size());
+  CHECK((one.x - two.x).cwiseAbs().maxCoeff() == 0.0);
 }

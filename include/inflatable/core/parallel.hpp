@@ -1,6 +1,7 @@
 // Exception-safe OpenMP loop: the body may throw; the first exception is captured inside the parallel
 // region and rethrown on the calling thread after the loop. Static schedule (deterministic partition).
 #pragma once
+#include <algorithm>
 #include <atomic>
 #include <exception>
 #include <mutex>
@@ -27,6 +28,21 @@ void parallel_for(Index n, Body&& body) {
     }
   }
   if (error) std::rethrow_exception(error);
+}
+
+// Per-chunk accumulation for a reduction that gives the same bits on any number of threads: [0, n) is cut into
+// chunks of `chunk` items (a count that does not depend on the thread count), body(i, acc) adds item i into its
+// chunk's accumulator, items in order; the caller combines the returned accumulators in chunk order.
+template <class Acc, class Body>
+std::vector<Acc> parallel_chunk_accumulate(Index n, Index chunk, Body&& body) {
+  const Index nc = n > 0 ? (n + chunk - 1) / chunk : 0;
+  std::vector<Acc> acc(static_cast<std::size_t>(nc));
+  parallel_for(nc, [&](Index c) {
+    Acc& a = acc[static_cast<std::size_t>(c)];
+    const Index end = std::min(n, (c + 1) * chunk);
+    for (Index i = c * chunk; i < end; ++i) body(i, a);
+  });
+  return acc;
 }
 
 // A race-free schedule of an element loop: phases run one after the other (barrier between them); the tasks

@@ -83,8 +83,8 @@ class InflatableSheet {
 
   // Energies, gradient (length num_vars) and Hessian (values in hessian_pattern() order, added to `values`,
   // multiplied by `scale`). Parallel over elements with a fixed element colouring (nodes numbered in a spatial
-  // order, see build_topology): the gradient and the Hessian are bit-identical for any thread count; the
-  // energy's per-thread compensated sums agree to round-off.
+  // order, see build_topology), and the energy by compensated sums over fixed chunks of elements: all three
+  // are bit-identical for any thread count.
   EnergyTerms energy(const VecX& x) const;
   void gradient(const VecX& x, VecX& g) const;
   const solve::SparsityPattern& hessian_pattern() const { return scatter_.pattern(); }

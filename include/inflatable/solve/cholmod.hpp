@@ -44,9 +44,10 @@ class CholmodSolver {
   // solve); a one-off factorization with many solves (the stripe pattern) turns it off.
   void set_prepermute(bool on) { prepermute_ = on; }
   int threads() const;  // the thread request of the next call (0 = one per core)
-  // Split factorization (default on; pre-permuted path only, with two or more cores and OpenMP threads, unless
-  // set_blas_threads(1)): the elimination tree of the ordered matrix is cut below its top separator chain
-  // into two halves of about equal work, factorized at the same time on one core each, and the separator's
+  // Split factorization (default on; pre-permuted path only, unless set_blas_threads(1)): the elimination
+  // tree of the ordered matrix is cut below its top separator chain into two halves of about equal work,
+  // factorized at the same time on one core each (one after the other with one core or one OpenMP thread,
+  // so that the factor has the same bits on any core count), and the separator's
   // Schur complement is factorized densely on the BLAS threads (cholmod.cpp: plan_split). Used from
   // kSplitMinDof unknowns when the predicted cost (larger half + separator columns + 0.3 ns^3 for the dense
   // part) is below 80 % of the whole factor's, with at most kMaxSeparator separator columns (3 dense
