@@ -89,5 +89,7 @@ if(INFLATABLE_BUILD_TESTS)
   add_dependencies(inflatable_tests inflatable)
   inflatable_warnings(inflatable_tests)
   include(Catch)
-  catch_discover_tests(inflatable_tests WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR})
+  # -w NoTests: a ctest entry whose name filter matches no test case fails instead of passing empty (ctest
+  # cuts test names at ';', so such a name used to run nothing).
+  catch_discover_tests(inflatable_tests WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR} EXTRA_ARGS -w NoTests)
 endif()

@@ -7,6 +7,7 @@
 #include "inflatable/cli/commands.hpp"
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/log.hpp"
+#include "inflatable/core/parallel.hpp"
 #include "inflatable/core/version.hpp"
 
 int main(int argc, char** argv) {
@@ -17,6 +18,11 @@ int main(int argc, char** argv) {
   bool quiet = false;
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error or off")->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "only print errors");
+  int threads = 0;
+  app.add_option("--threads", threads,
+                 "threads for the element loops and CHOLMOD (default: OMP_NUM_THREADS, else one per core); "
+                 "results do not depend on it (README: Threads)")
+      ->check(CLI::Range(1, 1024));
   app.require_subcommand(1);
   app.fallthrough();
   cli::Action flatten = cli::register_flatten(app);
@@ -36,6 +42,7 @@ int main(int argc, char** argv) {
   }
   try {
     setup_logging(log_level, quiet);
+    if (threads > 0) set_num_threads(threads);
     if (app.got_subcommand("flatten")) return flatten();
     if (app.got_subcommand("trace")) return trace();
     if (app.got_subcommand("simulate")) return simulate();

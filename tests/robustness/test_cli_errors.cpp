@@ -116,3 +116,37 @@ TEST_CASE("simulate: an equilibrium not reached exits 5 and still writes complet
   for (const char* f : {"sheet.obj", "deployed.obj", "deployed_bottom.obj", "deployed.ply"}) CHECK(fs::exists(out / f));
   fs::remove_all(out);
 }
+
+TEST_CASE("the --threads option: out-of-range values are usage errors, 1 and 2 threads write the same shape",
+          "[robustness][cli]") {
+  const fs::path d = scratch();
+  write(d / "ok3.obj", square_curves());
+  write(d / "fused3.txt", "10 10\n");
+  const std::string layout = (d / "ok3.obj").string() + " --fused-points " + (d / "fused3.txt").string();
+  for (const char* bad : {"0", "-2", "1025", "two"}) {
+    const Run r = run(std::string("--threads ") + bad + " simulate " + layout + " --out " + (d / "out_bad").string());
+    INFO("--threads " << bad << ": " << r.err);
+    CHECK(r.code == 2);
+    CHECK(lines(r.err) == 1);
+    CHECK_FALSE(fs::exists(d / "out_bad"));
+  }
+  auto slurp = [](const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  for (int t : {1, 2}) {
+    const fs::path out = d / ("out_t" + std::to_string(t));
+    fs::remove_all(out);
+    const Run r = run("-q --threads " + std::to_string(t) + " simulate " + layout + " --out " + out.string());
+    INFO(r.err);
+    REQUIRE(r.code == 0);
+    CHECK(slurp(out / "simulate.json").find("\"threads\": " + std::to_string(t) + ",") != std::string::npos);
+  }
+  const std::string a = slurp(d / "out_t1" / "deployed.obj"), b = slurp(d / "out_t2" / "deployed.obj");
+  CHECK(!a.empty());
+  CHECK(a == b);
+  fs::remove_all(d / "out_t1");
+  fs::remove_all(d / "out_t2");
+}

@@ -190,7 +190,7 @@ TEST_CASE("dual stencils on a flat jittered grid: exact Dirichlet identity, IDT 
   CHECK(idt_clamped.boundary_negatives == idt.boundary_negatives);
 }
 
-TEST_CASE("IDT stencil does not depend on face order or corner rotation; the fan does", "[geometry][dual]") {
+TEST_CASE("IDT stencil does not depend on face order or corner rotation, the fan does", "[geometry][dual]") {
   // The Delaunay triangulation of generic (jittered) points is unique, so starting the zig-zag of every
   // polygon elsewhere (other face order, rotated corners) must end in the same stencil.
   const t::TriMesh m = t::planar_grid(10, 10, 1.0, 0.2, 11);

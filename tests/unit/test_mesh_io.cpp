@@ -199,7 +199,7 @@ TEST_CASE("read_mesh reads the project's own float32 PLY with per-vertex and per
   CHECK((r.V - m.V).cwiseAbs().maxCoeff() <= 1e-6 * m.V.cwiseAbs().maxCoeff());
 }
 
-TEST_CASE("read_mesh: STL ascii welds corners; binary detected by size even if the header says solid", "[mesh_io]") {
+TEST_CASE("read_mesh: STL ascii welds corners, binary detected by size even if the header says solid", "[mesh_io]") {
   SECTION("ascii, two solids") {
     const TriMesh m = file_mesh("two.stl",
                                 "solid my part\n facet normal 0 0 1\n  outer loop\n   vertex 0 0 0\n   vertex 1 0 0\n"

@@ -12,6 +12,7 @@
 namespace inflatable {
 
 int num_threads();       // threads used by parallel loops (omp_get_max_threads)
+void set_num_threads(int n);  // sets them (omp_set_num_threads; the CLI's --threads)
 int this_thread_index();  // index of the calling thread inside a parallel region, 0 outside
 
 template <class Body>
