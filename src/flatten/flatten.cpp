@@ -66,8 +66,8 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/energy_rtol", T::Number, 0, 1, false, {}, "a round also converges (with a positive-definite Hessian) when the energy fell by less than this x E per iteration over the last energy_window iterations; 0 = gradient test only"},
       {"/newton/energy_window", T::Integer, 1, 1e6, false, {}, "iterations over which energy_rtol is measured"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
-      {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS, at most one per core; 0 = automatic (one per core when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1)"},
-      {"/newton/split_factorization", T::Boolean, 0, 0, false, {}, "split the factorization in two halves of the elimination tree, factorized at the same time on two cores or one after the other on one, so that the result does not depend on the core count (from 4000 unknowns, when it pays on two cores; needs blas_threads != 1)"},
+      {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS (and of a split factorization's dense part), at most one per core; 0 = automatic (the OpenMP threads, see --threads, when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1; a split factorization's dense part always on the OpenMP threads)"},
+      {"/newton/split_factorization", T::Boolean, 0, 0, false, {}, "split the factorization in two halves of the elimination tree, factorized at the same time on two threads or one after the other on one; its factor has the same bits on any thread count (from 4000 unknowns, when it pays on two cores; needs blas_threads != 1)"},
       {"/report/range_margin", T::Number, 0, 1, false, {}, "feasibility: sigma_0 counts as in range within this margin"},
       {"/report/sigma1_tolerance", T::Number, 0, 1, false, {}, "feasibility: abs(sigma_1 - 1) counts as fitted below this"},
   };

@@ -82,8 +82,8 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
       {"/newton/projection", T::String, 0, 0, false, {"adaptive", "always", "off"}, "per-element PSD projection of the membrane and bending Hessians: adaptive = projected until 15 positive-definite iterations in a row, then exact (back on after 5 indefinite ones)"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
-      {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS, at most one per core; 0 = automatic (one per core when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1)"},
-      {"/newton/split_factorization", T::Boolean, 0, 0, false, {}, "split the factorization in two halves of the elimination tree, factorized at the same time on two cores or one after the other on one, so that the result does not depend on the core count (from 4000 unknowns, when it pays on two cores; needs blas_threads != 1)"},
+      {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS (and of a split factorization's dense part), at most one per core; 0 = automatic (the OpenMP threads, see --threads, when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1; a split factorization's dense part always on the OpenMP threads)"},
+      {"/newton/split_factorization", T::Boolean, 0, 0, false, {}, "split the factorization in two halves of the elimination tree, factorized at the same time on two threads or one after the other on one; its factor has the same bits on any thread count (from 4000 unknowns, when it pays on two cores; needs blas_threads != 1)"},
       {"/newton/max_backtracks", T::Integer, 1, 200, false, {}, "line-search halvings before the gradient-descent fallback"},
   };
   return r;

@@ -19,6 +19,12 @@ extern "C" {
 void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
             const int* lda, const double* beta, double* c, const int* ldc, std::size_t uplo_len, std::size_t trans_len);
 void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t uplo_len);
+void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k, const double* alpha,
+            const double* a, const int* lda, const double* b, const int* ldb, const double* beta, double* c,
+            const int* ldc, std::size_t transa_len, std::size_t transb_len);
+void dtrsm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m, const int* n,
+            const double* alpha, const double* a, const int* lda, double* b, const int* ldb, std::size_t side_len,
+            std::size_t uplo_len, std::size_t transa_len, std::size_t diag_len);
 }
 
 namespace inflatable::solve {
@@ -38,13 +44,15 @@ namespace {
 //   so nothing oversubscribes (the same effect as OMP_THREAD_LIMIT, which OpenMP only reads at start-up).
 //   omp_set_dynamic is no alternative: OpenBLAS splits its work for the threads it asked for and spins
 //   forever when the runtime hands it fewer.
+// - n = 0 (automatic): the OpenMP threads the caller allows (OMP_NUM_THREADS, --threads), at most one per core.
 // - n > 1 inside a parallel region (a host teams region may not be nested there): as n = 1.
 // - Only one thread allowed (omp_get_max_threads() == 1) outside any region: a host teams region with
 //   thread_limit 1, for the same reason.
 template <class F>
 auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
   const int cores = std::max(1, omp_get_num_procs());
-  if (n <= 0) n = cores;
+  // 0 = one per core, but never more than the threads the caller allows (OMP_NUM_THREADS, --threads).
+  if (n <= 0) n = omp_get_level() == 0 ? std::min(cores, omp_get_max_threads()) : cores;
   n = std::min(n, cores);
   decltype(f()) result{};
   if (n == 1 || omp_get_level() > 0) {
@@ -550,6 +558,75 @@ void separator_block(const cholmod_factor* L, Index ns, std::vector<double>& out
       }
   }
 }
+// The separator's dense part: M += Lb_0 Lb_0^T + Lb_1 Lb_1^T (lower triangles, ns x ns, column-major), then M's
+// Cholesky factor in place. Tiles of kTile columns; every tile is updated by one-thread BLAS calls in a fixed
+// order (right-looking tiled Cholesky), and only whole tiles are shared out among `threads` threads, so the
+// factor has the same bits on any number of threads (a threaded dpotrf blocks its work by the thread count).
+// Returns 0, or the 1-based column at which M is not positive definite. No throw.
+int dense_schur_cholesky(double* M, const std::array<const double*, 2>& Lb, int ns, int threads) {
+  constexpr int kTile = 128;
+  const int nt = (ns + kTile - 1) / kTile;
+  std::vector<std::array<int, 2>> lower;  // tiles (i, j), i >= j, by column j
+  std::vector<std::size_t> first(static_cast<std::size_t>(nt) + 1, 0);
+  for (int j = 0; j < nt; ++j) {
+    first[static_cast<std::size_t>(j)] = lower.size();
+    for (int i = j; i < nt; ++i) lower.push_back({i, j});
+  }
+  first[static_cast<std::size_t>(nt)] = lower.size();
+  const double one = 1.0, minus_one = -1.0;
+  auto width = [&](int t) { return std::min(kTile, ns - t * kTile); };
+  auto offset = [&](int i, int j) {
+    return static_cast<std::size_t>(i) * kTile + static_cast<std::size_t>(j) * kTile * static_cast<std::size_t>(ns);
+  };
+  auto at = [&](const double* base, int i, int j) { return base + offset(i, j); };
+  auto tile = [&](int i, int j) { return M + offset(i, j); };
+  // C_ij += alpha A B^T (A: rows of tile row i, B: of tile row j, both `kw` columns wide); the lower triangle on the diagonal.
+  auto update = [&](int i, int j, int kw, const double* A, const double* B, const double* alpha) {
+    const int mi = width(i), mj = width(j);
+    if (i == j)
+      dsyrk_("L", "N", &mi, &kw, alpha, A, &ns, &one, tile(i, j), &ns, 1, 1);
+    else
+      dgemm_("N", "T", &mi, &mj, &kw, alpha, A, &ns, B, &ns, &one, tile(i, j), &ns, 1, 1);
+  };
+  auto each = [&](std::size_t begin, std::size_t end, const auto& f) {
+    if (threads <= 1) {
+      for (std::size_t q = begin; q < end; ++q) f(q);
+      return;
+    }
+    const auto b = static_cast<std::ptrdiff_t>(begin), e = static_cast<std::ptrdiff_t>(end);
+#pragma omp parallel for num_threads(threads) schedule(dynamic, 1)
+    for (std::ptrdiff_t q = b; q < e; ++q) f(static_cast<std::size_t>(q));
+  };
+  auto run = [&]() -> int {
+    each(0, lower.size(), [&](std::size_t q) {
+      const auto [i, j] = lower[q];
+      for (const double* L : Lb)
+        for (int k = 0; k <= j; ++k) update(i, j, width(k), at(L, i, k), at(L, j, k), &one);
+    });
+    for (int k = 0; k < nt; ++k) {
+      const int wk = width(k);
+      int info = 0;
+      each(0, 1, [&](std::size_t) { dpotrf_("L", &wk, tile(k, k), &ns, &info, 1); });
+      if (info != 0) return info > 0 ? k * kTile + info : info;
+      each(static_cast<std::size_t>(k) + 1, static_cast<std::size_t>(nt), [&](std::size_t i) {
+        const int mi = width(static_cast<int>(i));
+        dtrsm_("R", "L", "T", "N", &mi, &wk, &one, tile(k, k), &ns, tile(static_cast<int>(i), k), &ns, 1, 1, 1, 1);
+      });
+      each(first[static_cast<std::size_t>(k) + 1], lower.size(), [&](std::size_t q) {
+        const auto [i, j] = lower[q];
+        update(i, j, wk, tile(i, k), tile(j, k), &minus_one);
+      });
+    }
+    return 0;
+  };
+  if (threads <= 1) return with_cholmod_threads(1, run);  // every BLAS call on the calling thread
+  // BLAS calls inside the tile loops' active regions run on one thread each.
+  const int saved_levels = omp_get_max_active_levels();
+  omp_set_max_active_levels(1);
+  const int info = run();
+  omp_set_max_active_levels(saved_levels);
+  return info;
+}
 }  // namespace
 
 bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift, int dense_threads) {
@@ -573,15 +650,12 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
   std::fill(M.begin(), M.end(), 0.0);
   for (const auto& [k, pos] : sep_values) M[static_cast<size_t>(pos)] -= values[static_cast<size_t>(k)];
   for (Index i = 0; i < ns; ++i) M[static_cast<size_t>(i * (ns + 1))] -= shift;
-  const int nsi = static_cast<int>(ns);
-  const double one = 1.0;
-  // The dense part on the BLAS threads the caller allows (0 = one per core), like a whole factorization.
-  const int info = with_cholmod_threads(dense_threads, [&] {
-    for (const Half& hf : half) dsyrk_("L", "N", &nsi, &nsi, &one, hf.Lb.data(), &nsi, &one, M.data(), &nsi, 1, 1);
-    int res = 0;
-    dpotrf_("L", &nsi, M.data(), &nsi, &res, 1);
-    return res;
-  });
+  // The dense part on the threads the caller allows (0 = the OpenMP threads, at most one per core), with the same
+  // bits on any of them (dense_schur_cholesky).
+  const int cores = std::max(1, omp_get_num_procs());
+  int threads = dense_threads > 0 ? dense_threads : omp_get_max_threads();
+  threads = omp_in_parallel() ? 1 : std::min(threads, cores);
+  const int info = dense_schur_cholesky(M.data(), {half[0].Lb.data(), half[1].Lb.data()}, static_cast<int>(ns), threads);
   if (info < 0) throw_internal("LAPACK dpotrf: invalid argument " + std::to_string(-info));
   return info == 0;
 }

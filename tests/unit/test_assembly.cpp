@@ -13,16 +13,12 @@
 #include "inflatable/sheet/inflatable_sheet.hpp"
 #include "inflatable/solve/assembly.hpp"
 #include "../support/structured_sheets.hpp"
+#include "../support/thread_count.hpp"
 
 using namespace inflatable;
 
 namespace {
-// Restores the OpenMP thread count when a test section ends.
-struct ThreadCount {
-  int saved = omp_get_max_threads();
-  explicit ThreadCount(int n) { omp_set_num_threads(n); }
-  ~ThreadCount() { omp_set_num_threads(saved); }
-};
+using testing::ThreadCount;
 
 // Points of an nx x ny grid, shuffled.
 MatX2 shuffled_grid(int nx, int ny, unsigned seed) {

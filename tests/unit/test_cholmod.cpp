@@ -8,6 +8,7 @@
 #include <cmath>
 
 #include "inflatable/solve/cholmod.hpp"
+#include "../support/thread_count.hpp"
 
 using namespace inflatable;
 using namespace inflatable::solve;
@@ -205,18 +206,16 @@ TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and 
   REQUIRE(solve_in_parallel_region(split, val, 0.25, b, x_par));
   CHECK((x_par - x_ref).norm() <= 1e-13 * x_ref.norm());
 
-  // With one OpenMP thread the halves run one after the other: the same split and the same bits, so a
-  // solve does not depend on the core count.
+  // With one OpenMP thread the halves run one after the other and the dense part's tiles on one thread: the
+  // same split and the same bits as on every core (x_ref), so a solve does not depend on the thread count.
+  if (omp_get_num_procs() < 2 || omp_get_max_threads() < 2) WARN("one core or thread: both runs below take the same path");
   {
-    const int saved = omp_get_max_threads();
-    omp_set_num_threads(1);
+    testing::ThreadCount threads(1);
     CholmodSolver one;
     one.analyze(pat);
-    const bool ok = one.factorize(val, 0.25);
+    REQUIRE(one.factorize(val, 0.25));
     VecX x_one;
-    if (ok) one.solve(b, x_one);
-    omp_set_num_threads(saved);
-    REQUIRE(ok);
+    one.solve(b, x_one);
     CHECK(one.split_active());
     CHECK(one.split_separator() == split.split_separator());
     CHECK((x_one - x_ref).cwiseAbs().maxCoeff() == 0.0);

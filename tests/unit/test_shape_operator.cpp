@@ -8,6 +8,7 @@
 
 #include "../support/sample_paths.hpp"
 #include "../support/surface_meshes.hpp"
+#include "../support/thread_count.hpp"
 #include "inflatable/core/error.hpp"
 #include "inflatable/geometry/shape_operator.hpp"
 #include "inflatable/mesh/obj_io.hpp"
@@ -248,10 +249,10 @@ TEST_CASE("principal_curvatures and S_T are invariant under rigid motions", "[ge
 TEST_CASE("principal_curvatures does not depend on the thread count", "[geometry][curvature]") {
   const t::TriMesh m = t::height_field(20, 0.2, 0.3, [](double x, double y) { return 0.2 * x * x - 0.3 * x * y; });
   const geo::VertexCurvature a = geo::principal_curvatures(m.V, m.F);
-  const int threads = omp_get_max_threads();
-  omp_set_num_threads(1);
-  const geo::VertexCurvature b = geo::principal_curvatures(m.V, m.F);
-  omp_set_num_threads(threads);
+  const geo::VertexCurvature b = [&] {
+    inflatable::testing::ThreadCount one(1);
+    return geo::principal_curvatures(m.V, m.F);
+  }();
   CHECK(a.k1 == b.k1);
   CHECK(a.k2 == b.k2);
   CHECK(a.d1 == b.d1);

@@ -11,6 +11,7 @@
 #include "inflatable/simulate/simulate.hpp"
 #include "../support/channel_layout.hpp"
 #include "../support/sheet_angles.hpp"
+#include "../support/thread_count.hpp"
 
 using namespace inflatable;
 
@@ -106,12 +107,10 @@ TEST_CASE("an inflation takes the same path to the same bits on one and on two t
   const Json user = Json::parse(R"({"mesh": {"auto_edges_per_channel": 8}, "multilevel": {"min_dof": 0}})");
   const Json cfg = resolve_config(simulate::default_config(), user, simulate::config_rules(), "test");
   auto run = [&](int threads) {
-    const int saved = omp_get_max_threads();
-    omp_set_num_threads(threads);
-    simulate::SimulateResult r = simulate::run_simulate(in, cfg);
-    omp_set_num_threads(saved);
-    return r;
+    testing::ThreadCount tc(threads);
+    return simulate::run_simulate(in, cfg);
   };
+  if (omp_get_num_procs() < 2 || omp_get_max_threads() < 2) WARN("one core or thread: both runs take the same path");
   const simulate::SimulateResult one = run(1), two = run(2);
   REQUIRE(two.report.status == solve::NewtonStatus::Converged);
   REQUIRE(two.sim_dof >= solve::CholmodSolver::kSplitMinDof);

@@ -36,6 +36,7 @@ void parallel_for(Index n, Body&& body) {
 // chunk's accumulator, items in order; the caller combines the returned accumulators in chunk order.
 template <class Acc, class Body>
 std::vector<Acc> parallel_chunk_accumulate(Index n, Index chunk, Body&& body) {
+  if (chunk < 1) chunk = 1;
   const Index nc = n > 0 ? (n + chunk - 1) / chunk : 0;
   std::vector<Acc> acc(static_cast<std::size_t>(nc));
   parallel_for(nc, [&](Index c) {

@@ -43,12 +43,13 @@ class CholmodSolver {
   // Results are the same to the last bit. Worth it from about three factorizations on one pattern (a Newton
   // solve); a one-off factorization with many solves (the stripe pattern) turns it off.
   void set_prepermute(bool on) { prepermute_ = on; }
-  int threads() const;  // the thread request of the next call (0 = one per core)
+  int threads() const;  // the thread request of the next call (0 = the OpenMP threads, at most one per core)
   // Split factorization (default on; pre-permuted path only, unless set_blas_threads(1)): the elimination
   // tree of the ordered matrix is cut below its top separator chain into two halves of about equal work,
-  // factorized at the same time on one core each (one after the other with one core or one OpenMP thread,
-  // so that the factor has the same bits on any core count), and the separator's
-  // Schur complement is factorized densely on the BLAS threads (cholmod.cpp: plan_split). Used from
+  // factorized at the same time on one core each (one after the other with one core or one OpenMP thread),
+  // and the separator's Schur complement is factorized densely in tiles on the OpenMP threads (cholmod.cpp: plan_split,
+  // dense_schur_cholesky). The split is decided by the matrix alone, and every part of it is computed in a
+  // fixed order, so its factor has the same bits on any number of threads. Used from
   // kSplitMinDof unknowns when the predicted cost (larger half + separator columns + 0.3 ns^3 for the dense
   // part) is below 80 % of the whole factor's, with at most kMaxSeparator separator columns (3 dense
   // ns x ns blocks: 384 MB at 4000). Whether to split is decided at the first factorization after analyze();
