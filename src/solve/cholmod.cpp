@@ -44,16 +44,20 @@ namespace {
 //   so nothing oversubscribes (the same effect as OMP_THREAD_LIMIT, which OpenMP only reads at start-up).
 //   omp_set_dynamic is no alternative: OpenBLAS splits its work for the threads it asked for and spins
 //   forever when the runtime hands it fewer.
-// - n = 0 (automatic): the OpenMP threads the caller allows (OMP_NUM_THREADS, --threads), at most one per core.
+// - n <= 0 (automatic): the OpenMP threads the caller allows (allowed_threads).
 // - n > 1 inside a parallel region (a host teams region may not be nested there): as n = 1.
 // - Only one thread allowed (omp_get_max_threads() == 1) outside any region: a host teams region with
 //   thread_limit 1, for the same reason.
+// Threads a call may use: n, or for n <= 0 the OpenMP threads the caller allows (OMP_NUM_THREADS,
+// --threads); at most one per core.
+int allowed_threads(int n) {
+  const int cores = std::max(1, omp_get_num_procs());
+  return std::min(n > 0 ? n : omp_get_max_threads(), cores);
+}
+
 template <class F>
 auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
-  const int cores = std::max(1, omp_get_num_procs());
-  // 0 = one per core, but never more than the threads the caller allows (OMP_NUM_THREADS, --threads).
-  if (n <= 0) n = omp_get_level() == 0 ? std::min(cores, omp_get_max_threads()) : cores;
-  n = std::min(n, cores);
+  n = allowed_threads(n);
   decltype(f()) result{};
   if (n == 1 || omp_get_level() > 0) {
     if (omp_get_max_threads() > 1 && !omp_in_parallel()) {
@@ -67,14 +71,10 @@ auto with_cholmod_threads(int n, F&& f) -> decltype(f()) {
       omp_set_max_active_levels(saved_levels);
       return result;
     }
-    if (omp_get_level() == 0) {
-      // One thread in all (OMP_NUM_THREADS=1): CHOLMOD's num_threads(4) loops would still open 4 threads
-      // (the 33 000-DoF factorization 240 ms instead of 50 ms on two cores); a one-thread limit caps them.
-#pragma omp teams num_teams(1) thread_limit(1)
-      { result = f(); }
-      return result;
-    }
-    return f();
+    if (omp_get_level() > 0) return f();
+    // One thread in all (OMP_NUM_THREADS=1, --threads 1): CHOLMOD's num_threads(4) loops would still open 4
+    // threads (the forward design's fine factorization took 240 ms instead of 63); the teams region below,
+    // with thread_limit 1, caps them.
   }
   const int saved = omp_get_max_threads();
   omp_set_num_threads(n);
@@ -606,6 +606,7 @@ int dense_schur_cholesky(double* M, const std::array<const double*, 2>& Lb, int 
     for (int k = 0; k < nt; ++k) {
       const int wk = width(k);
       int info = 0;
+      // Inside a region too, so that dpotrf stays on one thread like every other tile call.
       each(0, 1, [&](std::size_t) { dpotrf_("L", &wk, tile(k, k), &ns, &info, 1); });
       if (info != 0) return info > 0 ? k * kTile + info : info;
       each(static_cast<std::size_t>(k) + 1, static_cast<std::size_t>(nt), [&](std::size_t i) {
@@ -652,9 +653,7 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
   for (Index i = 0; i < ns; ++i) M[static_cast<size_t>(i * (ns + 1))] -= shift;
   // The dense part on the threads the caller allows (0 = the OpenMP threads, at most one per core), with the same
   // bits on any of them (dense_schur_cholesky).
-  const int cores = std::max(1, omp_get_num_procs());
-  int threads = dense_threads > 0 ? dense_threads : omp_get_max_threads();
-  threads = omp_in_parallel() ? 1 : std::min(threads, cores);
+  const int threads = omp_in_parallel() ? 1 : allowed_threads(dense_threads);
   const int info = dense_schur_cholesky(M.data(), {half[0].Lb.data(), half[1].Lb.data()}, static_cast<int>(ns), threads);
   if (info < 0) throw_internal("LAPACK dpotrf: invalid argument " + std::to_string(-info));
   return info == 0;
