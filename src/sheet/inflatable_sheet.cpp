@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <map>
+#include <cstdint>
 #include <numeric>
 
 #include <Eigen/Eigenvalues>
@@ -93,32 +93,35 @@ void InflatableSheet::build_topology() {
   build_hinges();
   scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, kHingeNodes}});
 
-  // Boundary loops from boundary edges (edges with one incident face), following face orientation.
-  std::map<std::pair<int, int>, int> edge_count;
+  // Boundary loops from boundary edges (edges with one incident face), following face orientation. The
+  // edges are counted in a sorted list rather than a map (0.4 s -> 0.03 s at 138 000 faces); loops start at
+  // their smallest vertex, as before.
+  std::vector<std::uint64_t> edges;
+  edges.reserve(static_cast<std::size_t>(3 * m));
+  auto undirected = [](int a, int b) {
+    return (static_cast<std::uint64_t>(std::min(a, b)) << 32) | static_cast<std::uint32_t>(std::max(a, b));
+  };
+  for (Index f = 0; f < m; ++f)
+    for (int k = 0; k < 3; ++k) edges.push_back(undirected(mesh_.F(f, k), mesh_.F(f, (k + 1) % 3)));
+  std::sort(edges.begin(), edges.end());
+  std::vector<int> next_of(static_cast<std::size_t>(n), -1);
   for (Index f = 0; f < m; ++f)
     for (int k = 0; k < 3; ++k) {
-      int a = mesh_.F(f, k), b = mesh_.F(f, (k + 1) % 3);
-      edge_count[{std::min(a, b), std::max(a, b)}]++;
-    }
-  std::map<int, int> next_of;
-  for (Index f = 0; f < m; ++f)
-    for (int k = 0; k < 3; ++k) {
-      int a = mesh_.F(f, k), b = mesh_.F(f, (k + 1) % 3);
-      if (edge_count[{std::min(a, b), std::max(a, b)}] == 1) next_of[a] = b;
+      const int a = mesh_.F(f, k), b = mesh_.F(f, (k + 1) % 3);
+      const auto range = std::equal_range(edges.begin(), edges.end(), undirected(a, b));
+      if (range.second - range.first == 1) next_of[a] = b;
     }
   loops_.clear();
-  std::map<int, char> visited;
-  for (const auto& [start, nb] : next_of) {
-    (void)nb;
-    if (visited[start]) continue;
+  std::vector<char> visited(static_cast<std::size_t>(n), 0);
+  for (Index start = 0; start < n; ++start) {
+    if (next_of[start] < 0 || visited[start]) continue;
     std::vector<Index> loop;
-    int v = start;
+    int v = static_cast<int>(start);
     while (!visited[v]) {
       visited[v] = 1;
       loop.push_back(v);
-      auto it = next_of.find(v);
-      if (it == next_of.end()) break;
-      v = it->second;
+      if (next_of[v] < 0) break;
+      v = next_of[v];
     }
     loops_.push_back(std::move(loop));
   }
@@ -156,20 +159,41 @@ void InflatableSheet::build_hinges() {
   // Interior edges: the face that has the edge as (a -> b) in its counter-clockwise order holds the
   // opposite corner x2, the face with (b -> a) holds x3.
   const Index m = mesh_.num_faces();
-  std::map<std::pair<int, int>, int> opposite;  // directed edge (a, b) -> opposite corner
+  // Directed edges sorted by (a, b); where a directed edge occurs twice (a non-manifold mesh) the later
+  // face's corner counts, as a map's last assignment would. Sorted lists rather than a map: 0.4 s -> 0.05 s
+  // at 138 000 faces.
+  struct Directed {
+    std::uint64_t key;  // a << 32 | b
+    Index order;        // 3 f + k
+    int corner;
+  };
+  std::vector<Directed> opposite;
+  opposite.reserve(static_cast<std::size_t>(3 * m));
+  auto key = [](int a, int b) { return (static_cast<std::uint64_t>(a) << 32) | static_cast<std::uint32_t>(b); };
   for (Index f = 0; f < m; ++f)
     for (int k = 0; k < 3; ++k)
-      opposite[{mesh_.F(f, k), mesh_.F(f, (k + 1) % 3)}] = mesh_.F(f, (k + 2) % 3);
-  for (const auto& [edge, c2] : opposite) {
-    const auto [a, b] = edge;
+      opposite.push_back({key(mesh_.F(f, k), mesh_.F(f, (k + 1) % 3)), 3 * f + k, mesh_.F(f, (k + 2) % 3)});
+  std::sort(opposite.begin(), opposite.end(),
+            [](const Directed& p, const Directed& q) { return p.key != q.key ? p.key < q.key : p.order < q.order; });
+  // Keep the last entry of each key.
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < opposite.size(); ++i) {
+    if (i + 1 < opposite.size() && opposite[i + 1].key == opposite[i].key) continue;
+    opposite[kept++] = opposite[i];
+  }
+  opposite.resize(kept);
+  for (const Directed& e : opposite) {
+    const int a = static_cast<int>(e.key >> 32), b = static_cast<int>(e.key & 0xffffffffu);
     if (a > b) continue;
-    auto it = opposite.find({b, a});
-    if (it == opposite.end()) continue;
-    const int c3 = it->second;
+    const std::uint64_t back = key(b, a);
+    auto it = std::lower_bound(opposite.begin(), opposite.end(), back,
+                               [](const Directed& p, std::uint64_t k) { return p.key < k; });
+    if (it == opposite.end() || it->key != back) continue;
+    const int c2 = e.corner, c3 = it->corner;
     // Only where the film can fold freely: edges on fusing curves, wall edges and wall interiors (both
     // corners fused). Tube interiors are held by the pressure; hinges there would only add fill.
     if (!mesh_.fused[a] || !mesh_.fused[b]) continue;
-    for (int n : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)}) hinge_nodes_.push_back(n);
+    for (int nd : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)}) hinge_nodes_.push_back(nd);
   }
   hinge_schedule_ = solve::block_schedule(hinge_nodes_, kHingeNodes, num_nodes_);
 }
