@@ -5,8 +5,13 @@
 #include <omp.h>
 
 #include <Eigen/Core>
+#include <dlfcn.h>
+
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <cstdio>
+#include <cstdlib>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -14,17 +19,87 @@
 
 #include "inflatable/core/error.hpp"
 
-// BLAS / LAPACK (Fortran ABI, with the hidden lengths of the character arguments).
+// BLAS / LAPACK, declared as CHOLMOD calls them: without the hidden lengths of the character arguments (all
+// single letters, and ignored by OpenBLAS).
+//
+// This file defines the four routines of a supernodal Cholesky factorization itself (dgemm_, dsyrk_, dtrsm_,
+// dpotrf_), and the program's definitions take precedence over the BLAS library's for every caller, CHOLMOD
+// included (ELF symbol interposition: libcholmod references them, so the linker exports them from the
+// executable). Each forwards to the library's routine (dlsym RTLD_NEXT) unless the calling thread works on a
+// half of a split factorization whose other half has already found the matrix indefinite: then it returns at
+// once, dpotrf_ reporting "not positive definite", and CHOLMOD (quick_return_if_not_posdef) gives up at its next
+// supernode. Without it the other half ran to its end (CHOLMOD 3 cannot be interrupted). Measured per run
+// (the same path either way): bench-simulate's 402 231-DoF level, 4 failed factorizations 2.70 -> 0.40 s (a
+// successful one 1.26 s), its 101k and 22k levels 0.25 -> 0.07 s and 0.50 -> 0.11 s; the forward design's
+// 20 fine and 24 coarse failures 0.75-0.96 -> 0.50-0.59 s and 0.21 -> 0.09-0.10 s. A factorization that
+// succeeds never sees the flag, so its bits are those of the library's routines.
+//
+// The parameter lists must be exactly those of the callers: a callee owns its stack-passed arguments, and a
+// definition with two more of them (the hidden lengths) let the compiler's tail call overwrite CHOLMOD's locals.
 extern "C" {
 void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
-            const int* lda, const double* beta, double* c, const int* ldc, std::size_t uplo_len, std::size_t trans_len);
-void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info, std::size_t uplo_len);
+            const int* lda, const double* beta, double* c, const int* ldc);
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info);
 void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k, const double* alpha,
             const double* a, const int* lda, const double* b, const int* ldb, const double* beta, double* c,
-            const int* ldc, std::size_t transa_len, std::size_t transb_len);
+            const int* ldc);
 void dtrsm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m, const int* n,
-            const double* alpha, const double* a, const int* lda, double* b, const int* ldb, std::size_t side_len,
-            std::size_t uplo_len, std::size_t transa_len, std::size_t diag_len);
+            const double* alpha, const double* a, const int* lda, double* b, const int* ldb);
+}
+
+namespace {
+// Set while this thread factorizes a half of a split factorization: the flag both halves share.
+thread_local std::atomic<bool>* t_half_failed = nullptr;
+
+bool half_aborted() { return t_half_failed != nullptr && t_half_failed->load(std::memory_order_relaxed); }
+
+template <class Fn>
+Fn library_routine(const char* name) {
+  void* f = dlsym(RTLD_NEXT, name);
+  if (!f) {
+    std::fprintf(stderr, "inflatable: internal error: the BLAS/LAPACK routine %s is not linked\n", name);
+    std::abort();
+  }
+  return reinterpret_cast<Fn>(f);
+}
+
+using DsyrkFn = decltype(&dsyrk_);
+using DpotrfFn = decltype(&dpotrf_);
+using DgemmFn = decltype(&dgemm_);
+using DtrsmFn = decltype(&dtrsm_);
+}  // namespace
+
+extern "C" void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha,
+                       const double* a, const int* lda, const double* beta, double* c, const int* ldc) {
+  static const DsyrkFn f = library_routine<DsyrkFn>("dsyrk_");
+  if (half_aborted()) return;
+  f(uplo, trans, n, k, alpha, a, lda, beta, c, ldc);
+}
+
+extern "C" void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info) {
+  static const DpotrfFn f = library_routine<DpotrfFn>("dpotrf_");
+  if (half_aborted()) {
+    *info = 1;
+    return;
+  }
+  f(uplo, n, a, lda, info);
+  if (t_half_failed != nullptr && *info > 0) t_half_failed->store(true, std::memory_order_relaxed);
+}
+
+extern "C" void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k,
+                       const double* alpha, const double* a, const int* lda, const double* b, const int* ldb,
+                       const double* beta, double* c, const int* ldc) {
+  static const DgemmFn f = library_routine<DgemmFn>("dgemm_");
+  if (half_aborted()) return;
+  f(transa, transb, m, n, k, alpha, a, lda, b, ldb, beta, c, ldc);
+}
+
+extern "C" void dtrsm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m,
+                       const int* n, const double* alpha, const double* a, const int* lda, double* b,
+                       const int* ldb) {
+  static const DtrsmFn f = library_routine<DtrsmFn>("dtrsm_");
+  if (half_aborted()) return;
+  f(side, uplo, transa, diag, m, n, alpha, a, lda, b, ldb);
 }
 
 namespace inflatable::solve {
@@ -584,9 +659,9 @@ int dense_schur_cholesky(double* M, const std::array<const double*, 2>& Lb, int 
   auto update = [&](int i, int j, int kw, const double* A, const double* B, const double* alpha) {
     const int mi = width(i), mj = width(j);
     if (i == j)
-      dsyrk_("L", "N", &mi, &kw, alpha, A, &ns, &one, tile(i, j), &ns, 1, 1);
+      dsyrk_("L", "N", &mi, &kw, alpha, A, &ns, &one, tile(i, j), &ns);
     else
-      dgemm_("N", "T", &mi, &mj, &kw, alpha, A, &ns, B, &ns, &one, tile(i, j), &ns, 1, 1);
+      dgemm_("N", "T", &mi, &mj, &kw, alpha, A, &ns, B, &ns, &one, tile(i, j), &ns);
   };
   auto each = [&](std::size_t begin, std::size_t end, const auto& f) {
     if (threads <= 1) {
@@ -607,11 +682,11 @@ int dense_schur_cholesky(double* M, const std::array<const double*, 2>& Lb, int 
       const int wk = width(k);
       int info = 0;
       // Inside a region too, so that dpotrf stays on one thread like every other tile call.
-      each(0, 1, [&](std::size_t) { dpotrf_("L", &wk, tile(k, k), &ns, &info, 1); });
+      each(0, 1, [&](std::size_t) { dpotrf_("L", &wk, tile(k, k), &ns, &info); });
       if (info != 0) return info > 0 ? k * kTile + info : info;
       each(static_cast<std::size_t>(k) + 1, static_cast<std::size_t>(nt), [&](std::size_t i) {
         const int mi = width(static_cast<int>(i));
-        dtrsm_("R", "L", "T", "N", &mi, &wk, &one, tile(k, k), &ns, tile(static_cast<int>(i), k), &ns, 1, 1, 1, 1);
+        dtrsm_("R", "L", "T", "N", &mi, &wk, &one, tile(k, k), &ns, tile(static_cast<int>(i), k), &ns);
       });
       each(first[static_cast<std::size_t>(k) + 1], lower.size(), [&](std::size_t q) {
         const auto [i, j] = lower[q];
@@ -632,6 +707,9 @@ int dense_schur_cholesky(double* M, const std::array<const double*, 2>& Lb, int 
 
 bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift, int dense_threads) {
   double beta[2] = {shift, 0.0};
+  // Set by the first half whose dpotrf finds the matrix indefinite; the other half then stops (see the BLAS
+  // routines at the top of this file).
+  std::atomic<bool> failed{false};
   run_two([&](int h) {
     Half& hf = half[static_cast<size_t>(h)];
     auto* ax = static_cast<double*>(hf.A->x);
@@ -639,8 +717,10 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
     const std::int32_t* slot = hf.slot.data();
     for (Index k = 0; k < nv; ++k)
       if (slot[k] >= 0) ax[slot[k]] = values[static_cast<size_t>(k)];
+    t_half_failed = &failed;
     const int ok = cholmod_l_factorize_p(hf.A, beta, nullptr, 0, hf.L, &hf.c);
-    hf.ok = ok && hf.c.status == CHOLMOD_OK && hf.L->minor == hf.L->n;
+    t_half_failed = nullptr;
+    hf.ok = ok && hf.c.status == CHOLMOD_OK && hf.L->minor == hf.L->n && !failed.load();
     if (hf.ok) separator_block(hf.L, ns, hf.Lb);
   });
   for (const Half& hf : half)

@@ -6,6 +6,8 @@
 #include <omp.h>
 
 #include <cmath>
+#include <optional>
+#include <string>
 
 #include "inflatable/solve/cholmod.hpp"
 #include "../support/thread_count.hpp"
@@ -249,4 +251,38 @@ TEST_CASE("CHOLMOD's split factorization handles a matrix of independent blocks"
   // The second block hangs beside the first one's separator chain and goes to one half whole.
   CHECK(s.split_active());
   CHECK_FALSE(s.factorize(val, -100.0));
+}
+
+TEST_CASE("CHOLMOD's split factorization stays exact after a half stopped at an indefinite pivot", "[solve][unit]") {
+  // One negative diagonal entry at a grid corner: a local indefiniteness that one half meets early. The other
+  // half is then stopped (cholmod.cpp: the BLAS routines give up for it), and the next factorization of the
+  // definite matrix must give the very bits it gave before, on every core and on one thread.
+  SparsityPattern pat;
+  std::vector<double> val;
+  weighted_grid(150, 1e-3, pat, val);
+  std::vector<double> bad = val;
+  const std::size_t corner = static_cast<std::size_t>(pat.col_ptr[1] - 1);  // diagonal of column 0
+  bad[corner] = -5.0;
+  const VecX b = scrambled_rhs(pat.n);
+  for (int threads : {0, 1}) {
+    INFO("threads " << (threads == 0 ? std::string("all") : std::to_string(threads)));
+    std::optional<testing::ThreadCount> limit;
+    if (threads > 0) limit.emplace(threads);
+    CholmodSolver s;
+    s.analyze(pat);
+    REQUIRE(s.factorize(val, 0.0));
+    REQUIRE(s.split_active());
+    VecX x_before, x_after;
+    s.solve(b, x_before);
+    for (int k = 0; k < 3; ++k) {
+      CHECK_FALSE(s.factorize(bad, 0.0));
+      CHECK_FALSE(s.factorized());
+    }
+    REQUIRE(s.factorize(val, 0.0));
+    s.solve(b, x_after);
+    CHECK((x_after - x_before).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((apply(pat, val, 0.0, x_after) - b).norm() <= 1e-11 * b.norm());
+    // A shift that makes the corner definite again factorizes too.
+    CHECK(s.factorize(bad, 6.0));
+  }
 }
