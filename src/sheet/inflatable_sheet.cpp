@@ -94,8 +94,9 @@ void InflatableSheet::build_topology() {
   scatter_.build(num_nodes_, {{&elem_nodes_, 3}, {&hinge_nodes_, kHingeNodes}});
 
   // Boundary loops from boundary edges (edges with one incident face), following face orientation. The
-  // edges are counted in a sorted list rather than a map (0.4 s -> 0.03 s at 138 000 faces); loops start at
-  // their smallest vertex, as before.
+  // edges are counted in a sorted list rather than a map (with the crease pairs and BlockScatter likewise, the
+  // whole set-up of a 402 231-DoF sheet took 0.24-0.34 s instead of 0.68-0.93 s); loops start at their
+  // smallest vertex, as before.
   std::vector<std::uint64_t> edges;
   edges.reserve(static_cast<std::size_t>(3 * m));
   auto undirected = [](int a, int b) {
@@ -160,8 +161,8 @@ void InflatableSheet::build_hinges() {
   // opposite corner x2, the face with (b -> a) holds x3.
   const Index m = mesh_.num_faces();
   // Directed edges sorted by (a, b); where a directed edge occurs twice (a non-manifold mesh) the later
-  // face's corner counts, as a map's last assignment would. Sorted lists rather than a map: 0.4 s -> 0.05 s
-  // at 138 000 faces.
+  // face's corner counts, as a map's last assignment would (a sorted list rather than a map: see
+  // build_topology).
   struct Directed {
     std::uint64_t key;  // a << 32 | b
     Index order;        // 3 f + k

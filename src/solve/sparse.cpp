@@ -31,7 +31,8 @@ void BlockScatter::build(Index num_nodes, const std::vector<Family>& families, i
   dim_ = dim;
   const int D = dim;
   // Block adjacency: for each block column nb, the sorted set of block rows na <= nb, in one compressed
-  // array (start[nb] .. start[nb + 1]) rather than a vector per node: 0.5 s -> 0.1 s at 140 000 nodes.
+  // array (start[nb] .. start[nb + 1]) rather than a vector per node (fewer allocations; see
+  // InflatableSheet::build_topology for the measured set-up time).
   std::vector<Index> start(static_cast<std::size_t>(num_nodes + 1), 0);
   for (Index v = 0; v < num_nodes; ++v) start[v + 1] = 1;  // diagonal always present
   for (const Family& fam : families) {
