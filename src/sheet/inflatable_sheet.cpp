@@ -194,7 +194,8 @@ void InflatableSheet::build_hinges() {
     // Only where the film can fold freely: edges on fusing curves, wall edges and wall interiors (both
     // corners fused). Tube interiors are held by the pressure; hinges there would only add fill.
     if (!mesh_.fused[a] || !mesh_.fused[b]) continue;
-    for (int nd : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)}) hinge_nodes_.push_back(nd);
+    for (int nd : {node(0, a), node(0, b), node(0, c2), node(0, c3), node(1, c2), node(1, c3)})
+      hinge_nodes_.push_back(nd);
   }
   hinge_schedule_ = solve::block_schedule(hinge_nodes_, kHingeNodes, num_nodes_);
 }
