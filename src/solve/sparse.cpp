@@ -26,6 +26,25 @@ void symmetric_multiply(const SparsityPattern& p, const std::vector<double>& val
   }
 }
 
+namespace {
+// Calls f(family, slot, na, nb) for every ordered slot pair (a, b) of every element whose nodes are both present
+// and na <= nb (the pairs that own a block of the upper triangle); slot = e k^2 + a k + b within its family.
+template <class F>
+void for_each_upper_pair(const std::vector<BlockScatter::Family>& families, F&& f) {
+  for (std::size_t fi = 0; fi < families.size(); ++fi) {
+    const std::vector<int>& nodes = *families[fi].nodes;
+    const int k = families[fi].k;
+    const Index ne = static_cast<Index>(nodes.size()) / k;
+    for (Index e = 0; e < ne; ++e) {
+      const int* n = nodes.data() + e * k;
+      for (int a = 0; a < k; ++a)
+        for (int b = 0; b < k; ++b)
+          if (n[a] >= 0 && n[b] >= 0 && n[a] <= n[b]) f(fi, (e * k + a) * k + b, n[a], n[b]);
+    }
+  }
+}
+}  // namespace
+
 void BlockScatter::build(Index num_nodes, const std::vector<Family>& families, int dim) {
   if (dim < 1) throw_internal("BlockScatter: block dimension must be positive");
   dim_ = dim;
@@ -35,34 +54,16 @@ void BlockScatter::build(Index num_nodes, const std::vector<Family>& families, i
   // InflatableSheet::build_topology for the measured set-up time).
   std::vector<Index> start(static_cast<std::size_t>(num_nodes + 1), 0);
   for (Index v = 0; v < num_nodes; ++v) start[v + 1] = 1;  // diagonal always present
-  for (const Family& fam : families) {
-    const std::vector<int>& nodes = *fam.nodes;
-    const Index ne = static_cast<Index>(nodes.size()) / fam.k;
-    for (Index e = 0; e < ne; ++e) {
-      const int* n = nodes.data() + e * fam.k;
-      for (int a = 0; a < fam.k; ++a)
-        for (int b = 0; b < fam.k; ++b) {
-          if (n[a] < 0 || n[b] < 0 || n[a] > n[b]) continue;
-          if (n[b] >= num_nodes) throw_internal("BlockScatter: node index out of range");
-          ++start[n[b] + 1];
-        }
-    }
-  }
+  for_each_upper_pair(families, [&](std::size_t, Index, int, int nb) {
+    if (nb >= num_nodes) throw_internal("BlockScatter: node index out of range");
+    ++start[nb + 1];
+  });
   for (Index v = 0; v < num_nodes; ++v) start[v + 1] += start[v];
   std::vector<int> adj(static_cast<std::size_t>(start[num_nodes]));
   {
     std::vector<Index> fill(start.begin(), start.end() - 1);
     for (Index v = 0; v < num_nodes; ++v) adj[fill[v]++] = static_cast<int>(v);
-    for (const Family& fam : families) {
-      const std::vector<int>& nodes = *fam.nodes;
-      const Index ne = static_cast<Index>(nodes.size()) / fam.k;
-      for (Index e = 0; e < ne; ++e) {
-        const int* n = nodes.data() + e * fam.k;
-        for (int a = 0; a < fam.k; ++a)
-          for (int b = 0; b < fam.k; ++b)
-            if (n[a] >= 0 && n[b] >= 0 && n[a] <= n[b]) adj[fill[n[b]]++] = n[a];
-      }
-    }
+    for_each_upper_pair(families, [&](std::size_t, Index, int na, int nb) { adj[fill[nb]++] = na; });
   }
   // Sort and deduplicate each column in place, then compact.
   {
@@ -102,21 +103,12 @@ void BlockScatter::build(Index num_nodes, const std::vector<Family>& families, i
   }
   // Element maps: offset of block row na inside block column nb.
   rel_.clear();
-  for (const Family& fam : families) {
-    const std::vector<int>& nodes = *fam.nodes;
-    const Index ne = static_cast<Index>(nodes.size()) / fam.k;
-    std::vector<Index> rel(static_cast<std::size_t>(ne * fam.k * fam.k), -1);
-    for (Index e = 0; e < ne; ++e) {
-      const int* n = nodes.data() + e * fam.k;
-      for (int a = 0; a < fam.k; ++a)
-        for (int b = 0; b < fam.k; ++b) {
-          if (n[a] < 0 || n[b] < 0 || n[a] > n[b]) continue;
-          const Index pos = std::lower_bound(rows_begin(n[b]), rows_end(n[b]), n[a]) - rows_begin(n[b]);
-          rel[e * fam.k * fam.k + a * fam.k + b] = D * pos;  // diagonal block is last: pos = #off-diagonal
-        }
-    }
-    rel_.push_back(std::move(rel));
-  }
+  for (const Family& fam : families)
+    rel_.emplace_back(static_cast<std::size_t>(static_cast<Index>(fam.nodes->size()) / fam.k * fam.k * fam.k), -1);
+  for_each_upper_pair(families, [&](std::size_t fi, Index slot, int na, int nb) {
+    const Index pos = std::lower_bound(rows_begin(nb), rows_end(nb), na) - rows_begin(nb);
+    rel_[fi][static_cast<std::size_t>(slot)] = D * pos;  // diagonal block is last: pos = #off-diagonal
+  });
 }
 
 }  // namespace inflatable::solve
