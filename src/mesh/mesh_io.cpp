@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cctype>
+#include <charconv>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -751,10 +752,16 @@ TriMesh read_msh(const std::string& path, const std::string& data) {
 
 // ---- writers -----------------------------------------------------------------------------------------
 
+// prefix, then a b c in their shortest exact decimal form (std::to_chars, as TextWriter), then a newline.
 std::string fmt3(const char* prefix, double a, double b, double c) {
-  char buf[128];
-  std::snprintf(buf, sizeof buf, "%s%.17g %.17g %.17g\n", prefix, a, b, c);
-  return buf;
+  std::string s(prefix);
+  char buf[40];
+  for (const double x : {a, b, c}) {
+    s.append(buf, std::to_chars(buf, buf + sizeof buf, x).ptr);
+    s.push_back(' ');
+  }
+  s.back() = '\n';
+  return s;
 }
 
 Vec3 face_normal(const TriMesh& m, Index f) {

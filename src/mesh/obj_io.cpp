@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "inflatable/core/error.hpp"
+#include "inflatable/core/text_writer.hpp"
 
 namespace inflatable::mesh {
 namespace {
@@ -140,27 +141,25 @@ ObjData read_obj(const std::string& path) {
 }
 
 void write_obj(const ObjData& data, std::ostream& out) {
-  char buf[128];
-  for (const Vec3& p : data.vertices) {
-    std::snprintf(buf, sizeof buf, "v %.17g %.17g %.17g\n", p.x(), p.y(), p.z());
-    out << buf;
-  }
+  TextWriter w(out);
+  for (const Vec3& p : data.vertices) w << "v " << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
   std::string current;
   for (std::size_t f = 0; f < data.faces.size(); ++f) {
     const std::string& g = f < data.face_groups.size() ? data.face_groups[f] : std::string();
     if (g != current) {
-      out << "g" << (g.empty() ? "" : " ") << g << "\n";
+      w << "g" << (g.empty() ? "" : " ") << g << '\n';
       current = g;
     }
-    out << "f";
-    for (const int i : data.faces[f]) out << ' ' << (i + 1);
-    out << "\n";
+    w << "f";
+    for (const int i : data.faces[f]) w << ' ' << (i + 1);
+    w << '\n';
   }
   for (const auto& l : data.lines) {
-    out << "l";
-    for (const int i : l) out << ' ' << (i + 1);
-    out << "\n";
+    w << "l";
+    for (const int i : l) w << ' ' << (i + 1);
+    w << '\n';
   }
+  w.flush();
   if (!out) throw Error(ErrorKind::Output, "write_obj: stream write failed");
 }
 

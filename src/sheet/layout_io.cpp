@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "inflatable/core/error.hpp"
+#include "inflatable/core/text_writer.hpp"
 #include "inflatable/mesh/obj_io.hpp"
 
 namespace inflatable::sheet {
@@ -462,38 +463,32 @@ SheetMesh read_sheet_obj(const std::string& path) {
   return m;
 }
 
-void write_sheet_positions_obj(const MatX3& P, const SheetMesh& m, const std::string& header, std::ostream& out) {
-  out << "# " << header << "\n# units: mm\n";
-  char buf[160];
-  for (Index v = 0; v < P.rows(); ++v) {
-    std::snprintf(buf, sizeof buf, "v %.17g %.17g %.17g\n", P(v, 0), P(v, 1), P(v, 2));
-    out << buf;
-  }
+namespace {
+// The faces of a sheet OBJ: group `wall`, then group `tube`, 1-based indices.
+void write_faces_by_group(const SheetMesh& m, TextWriter& w) {
   for (const bool wall : {true, false}) {
-    out << (wall ? "g wall\n" : "g tube\n");
-    for (Index f = 0; f < m.num_faces(); ++f) {
-      if (m.is_wall_face(f) != wall) continue;
-      out << "f " << m.F(f, 0) + 1 << ' ' << m.F(f, 1) + 1 << ' ' << m.F(f, 2) + 1 << "\n";
-    }
+    w << (wall ? "g wall\n" : "g tube\n");
+    for (Index f = 0; f < m.num_faces(); ++f)
+      if (m.is_wall_face(f) == wall) w << "f " << m.F(f, 0) + 1 << ' ' << m.F(f, 1) + 1 << ' ' << m.F(f, 2) + 1 << '\n';
   }
+}
+}  // namespace
+
+void write_sheet_positions_obj(const MatX3& P, const SheetMesh& m, const std::string& header, std::ostream& out) {
+  TextWriter w(out);
+  w << "# " << header << "\n# units: mm\n";
+  for (Index v = 0; v < P.rows(); ++v) w << "v " << P(v, 0) << ' ' << P(v, 1) << ' ' << P(v, 2) << '\n';
+  write_faces_by_group(m, w);
 }
 
 void write_sheet_obj(const SheetMesh& m, std::ostream& out) {
   const Index nv = m.num_vertices(), nf = m.num_faces();
-  char buf[128];
-  for (Index v = 0; v < nv; ++v) {
-    std::snprintf(buf, sizeof buf, "v %.17g %.17g 0\n", m.V(v, 0), m.V(v, 1));
-    out << buf;
-  }
+  TextWriter w(out);
+  for (Index v = 0; v < nv; ++v) w << "v " << m.V(v, 0) << ' ' << m.V(v, 1) << " 0\n";
+  write_faces_by_group(m, w);
   std::vector<char> covered(static_cast<std::size_t>(nv), 0);
-  for (const bool wall : {true, false}) {
-    out << (wall ? "g wall\n" : "g tube\n");
-    for (Index f = 0; f < nf; ++f) {
-      if (m.is_wall_face(f) != wall) continue;
-      out << "f " << m.F(f, 0) + 1 << ' ' << m.F(f, 1) + 1 << ' ' << m.F(f, 2) + 1 << "\n";
-      if (wall) covered[m.F(f, 0)] = covered[m.F(f, 1)] = covered[m.F(f, 2)] = 1;
-    }
-  }
+  for (Index f = 0; f < nf; ++f)
+    if (m.is_wall_face(f)) covered[m.F(f, 0)] = covered[m.F(f, 1)] = covered[m.F(f, 2)] = 1;
   // Edge -> (number of faces, number of tube faces).
   std::unordered_map<std::uint64_t, std::pair<int, int>> info;
   info.reserve(static_cast<std::size_t>(3 * nf));
@@ -515,13 +510,14 @@ void write_sheet_obj(const SheetMesh& m, std::ostream& out) {
   for (const auto& [a, b] : order) {
     const auto& [k, kt] = info[edge_key(a, b)];
     if (k == 2 && kt == 2 && m.fused[a] && m.fused[b]) {
-      out << "l " << a + 1 << ' ' << b + 1 << "\n";
+      w << "l " << a + 1 << ' ' << b + 1 << '\n';
       covered[a] = covered[b] = 1;
     }
   }
   for (Index v = 0; v < nv; ++v) {
-    if (m.fused[v] && !covered[v]) out << "l " << v + 1 << ' ' << v + 1 << "\n";
+    if (m.fused[v] && !covered[v]) w << "l " << v + 1 << ' ' << v + 1 << '\n';
   }
+  w.flush();
   if (!out) throw Error(ErrorKind::Output, "write_sheet_obj: stream write failed");
 }
 

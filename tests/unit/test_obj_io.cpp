@@ -1,12 +1,18 @@
 #include <catch2/catch.hpp>
 
+#include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
 #include <unistd.h>
+#include <vector>
 
 #include "inflatable/core/error.hpp"
+#include "inflatable/core/text_writer.hpp"
 #include "inflatable/mesh/obj_io.hpp"
 
 using inflatable::Error;
@@ -123,8 +129,41 @@ TEST_CASE("write_obj round trips through read_obj", "[obj_io]") {
   write_obj(d, os);
   const ObjData r = read_obj(write_obj_text("rt.obj", os.str()));
   REQUIRE(r.vertices.size() == 3);
-  for (int i = 0; i < 3; ++i) CHECK(r.vertices[i] == d.vertices[i]);  // %.17g is exact
+  for (int i = 0; i < 3; ++i) CHECK(r.vertices[i] == d.vertices[i]);  // shortest exact decimals
   CHECK(r.faces == d.faces);
   CHECK(r.face_groups == d.face_groups);
   CHECK(r.lines == d.lines);
+}
+
+TEST_CASE("TextWriter prints doubles that read back to the same bits, and integers, across its chunks", "[obj_io]") {
+  // Doubles from random bit patterns (every exponent, subnormals, negative zero), then a few by hand; more than
+  // the 1 MiB chunk of text, so that the output is flushed in the middle.
+  std::vector<double> xs = {0.0, -0.0, 0.1, 1.0 / 3.0, -2.5e-308, 4.9e-324, 1.7976931348623157e308, 123456789.0, 1e-5};
+  std::uint64_t state = 0x9E3779B97F4A7C15ull;
+  while (xs.size() < 60000) {
+    state ^= state << 13;
+    state ^= state >> 7;
+    state ^= state << 17;
+    double x;
+    std::memcpy(&x, &state, sizeof x);
+    if (std::isfinite(x)) xs.push_back(x);
+  }
+  std::ostringstream os;
+  {
+    inflatable::TextWriter w(os);
+    for (std::size_t i = 0; i < xs.size(); ++i) w << "v " << xs[i] << ' ' << static_cast<long>(i) - 7 << '\n';
+  }
+  const std::string text = os.str();
+  REQUIRE(text.size() > (std::size_t{1} << 20));
+  std::istringstream is(text);
+  std::string tag, num;
+  long k = 0;
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    REQUIRE(is >> tag >> num >> k);
+    CHECK(tag == "v");
+    const double y = std::strtod(num.c_str(), nullptr);
+    CHECK(std::memcmp(&y, &xs[i], sizeof y) == 0);
+    CHECK(k == static_cast<long>(i) - 7);
+  }
+  CHECK_FALSE(is >> tag);
 }
