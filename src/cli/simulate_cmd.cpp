@@ -156,7 +156,7 @@ int run(const SimulateArgs& a) {
   const bool converged = r.report.status == solve::NewtonStatus::Converged;
 
   // --- outputs ----------------------------------------------------------------------------------------
-  sheet::InflatableSheet sheet(r.mesh, r.physics);
+  const sheet::InflatableSheet& sheet = *r.sheet;
   const MatX3 top = sheet.positions(r.x, 0), bot = sheet.positions(r.x, 1);
   MatX2 s_top, s_bot;
   std::vector<int> st_top, st_bot;

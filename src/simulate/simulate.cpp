@@ -225,7 +225,8 @@ SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, 
     if (cfg["physics"]["film_bending"].get<bool>()) ph.bending_stiffness += ph.film_bending_stiffness();
   }
   res.physics = ph;
-  sheet::InflatableSheet sheet(res.mesh, ph);
+  auto sheet_ptr = std::make_shared<sheet::InflatableSheet>(res.mesh, ph);
+  sheet::InflatableSheet& sheet = *sheet_ptr;
   res.sim_dof = sheet.num_vars();
   spdlog::info("sheet: {} vertices, {} triangles ({} wall), {} simulation DoF", res.mesh.num_vertices(),
                res.mesh.num_faces(), sheet.num_wall_faces(), res.sim_dof);
@@ -348,12 +349,13 @@ SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, 
   res.terms = sheet.energy(x);
   res.volume_mm3 = sheet.volume(x);
   res.x = std::move(x);
+  res.sheet = std::move(sheet_ptr);
   return res;
 }
 
 
 WarmStart prolongate(const SimulateResult& coarse, const sheet::SheetMesh& fine) {
-  sheet::InflatableSheet cs(coarse.mesh, coarse.physics);
+  const sheet::InflatableSheet& cs = *coarse.sheet;
   WarmStart w;
   transfer_positions(coarse.mesh, cs.positions(coarse.x, 0), cs.positions(coarse.x, 1), fine, w.top, w.bottom);
   return w;

@@ -1,5 +1,6 @@
 // The `simulate` stage: a layout (or sheet mesh) in, its inflation equilibrium out.
 #pragma once
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -33,6 +34,7 @@ struct SimulateResult {
   double t_mesh = 0, t_setup = 0, t_solve = 0;
   std::vector<int> pinned_vertices;  // rigid-motion pins (free boundary)
   sheet::SheetPhysics physics;  // as simulated (bending_stiffness resolved)
+  std::shared_ptr<const sheet::InflatableSheet> sheet;  // the sheet of mesh and physics, for evaluating x
   double channel_width_mm = 0;   // typical channel width (channel_width_estimate)
   double length_scale_mm = 1;    // L of the nondimensional Newton variables (x / L): flat sheet's diagonal
   std::vector<LevelSummary> levels;  // coarse levels solved before this one, coarsest first (may be empty)
