@@ -568,8 +568,18 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
     throw_internal("CHOLMOD split: too many entries for 32-bit slots");
   for (size_t h = 0; h < 2; ++h) {
     Half& hf = half[h];
-    // This half's entries: both ends in its own columns or the separator (the halves never meet).
+    // This half's entries: both ends in its own columns or the separator (the halves never meet). Counted
+    // first, so that the list is allocated once (growing it by doubling cost 0.2-0.3 s at 400 000 DoF).
+    const auto in_half = [&](SuiteSparse_long a) {
+      const int g = plan.group[static_cast<size_t>(a)];
+      return g == 0 || g == static_cast<int>(h) + 1;
+    };
+    size_t count = 0;
+    for (size_t j = 0; j < nn; ++j)
+      if (in_half(inv[j]))
+        for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) count += in_half(inv[static_cast<size_t>(ri[k])]);
     std::vector<LowerEntry> e;
+    e.reserve(count);
     const auto own = static_cast<SuiteSparse_long>(hf.cols.size());
     for (size_t j = 0; j < nn; ++j)
       for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
@@ -593,6 +603,7 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
     hf.c.method[0].ordering = CHOLMOD_NATURAL;
     hf.c.postorder = 0;
     hf.slot.assign(nnz, -1);
+    if (e.size() != count) throw_internal("CHOLMOD split: entry count mismatch");
     hf.A = lower_from_entries(e, static_cast<size_t>(own + ns), hf.slot, hf.c);
   }
   // The caller's pattern is not needed any more (factorize fills the halves).
