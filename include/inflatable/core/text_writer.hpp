@@ -29,7 +29,8 @@ class TextWriter {
   }
   // Integers and floating-point numbers (as above); no other types, so that a char or a bool is never
   // taken for a number by accident.
-  template <class T, std::enable_if_t<std::is_arithmetic_v<T> && !std::is_same_v<T, char> && !std::is_same_v<T, bool>, int> = 0>
+  template <class T, std::enable_if_t<std::is_arithmetic_v<T> && !std::is_same_v<T, char> &&
+                                          !std::is_same_v<T, bool>, int> = 0>
   TextWriter& operator<<(T x) {
     char b[40];
     const std::to_chars_result r = std::to_chars(b, b + sizeof b, x);

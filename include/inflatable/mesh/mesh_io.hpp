@@ -39,8 +39,9 @@ TriMesh read_mesh(const std::string& path);
 
 // Writes `mesh` in `fmt`. Text formats print coordinates in their shortest exact decimal form (std::to_chars,
 // an exact round trip). Binary PLY and MSH store doubles (little endian); binary STL stores float32 (the format
-// has no other choice), with facet normals computed from the corners. PLY faces are `list uchar int vertex_indices`; MSH node tags are
-// 1..n and each triangle carries the tags (physical 1, elementary 1).
+// has no other choice), with facet normals computed from the corners. PLY faces are
+// `list uchar int vertex_indices`; MSH node tags are 1..n and each triangle carries the tags (physical 1,
+// elementary 1).
 // Throws Error(Internal) if a face index is out of range, Error(Output) if the stream fails.
 void write_mesh(const TriMesh& mesh, std::ostream& out, MeshFormat fmt);
 

@@ -28,9 +28,9 @@ struct ObjData {
 // Reads and validates an OBJ file. Throws Error(Input) as described above.
 ObjData read_obj(const std::string& path);
 
-// Writes `v` (shortest exact decimals, std::to_chars), then faces grouped by consecutive group name (`g NAME` whenever it changes; no
-// `g` record for leading faces of group ""), then `l` records. Indices are written 1-based.
-// face_groups may be empty (all faces ungrouped). Throws Error(Output) if the stream fails.
+// Writes `v` (shortest exact decimals, std::to_chars), then faces grouped by consecutive group name
+// (`g NAME` whenever it changes; no `g` record for leading faces of group ""), then `l` records. Indices are
+// written 1-based. face_groups may be empty (all faces ungrouped). Throws Error(Output) if the stream fails.
 void write_obj(const ObjData& data, std::ostream& out);
 
 }  // namespace inflatable::mesh

@@ -39,9 +39,9 @@ void write_layout_json(const Layout& layout, std::ostream& out);
 // orientation, a zero-area face, a non-triangle and a vertex used by no face are errors.
 SheetMesh read_sheet_obj(const std::string& path);
 
-// Writes `v x y 0` (shortest exact decimals), `g wall` (faces with 3 fused corners), `g tube` (the others), and `l a b` for
-// every edge between two tube faces with both ends fused (zero-width fusing lines; a fused vertex covered
-// by none of these is written as `l i i`), so that read_sheet_obj restores the fused flags of every
+// Writes `v x y 0` (shortest exact decimals), `g wall` (faces with 3 fused corners), `g tube` (the others), and
+// `l a b` for every edge between two tube faces with both ends fused (zero-width fusing lines; a fused vertex
+// covered by none of these is written as `l i i`), so that read_sheet_obj restores the fused flags of every
 // fused vertex. (An unfused vertex on the mesh boundary comes back fused.)
 void write_sheet_obj(const SheetMesh& mesh, std::ostream& out);
 
