@@ -586,7 +586,7 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
         const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
         const int ga = plan.group[static_cast<size_t>(a)], gb = plan.group[static_cast<size_t>(b)];
         if (ga != 0 && gb != 0 && ga != gb) throw_internal("CHOLMOD split: an entry couples the two halves");
-        if ((ga != 0 && ga != static_cast<int>(h) + 1) || (gb != 0 && gb != static_cast<int>(h) + 1)) continue;
+        if (!in_half(a) || !in_half(b)) continue;
         const SuiteSparse_long la = loc[static_cast<size_t>(a)] + (ga == 0 ? own : 0);
         const SuiteSparse_long lb = loc[static_cast<size_t>(b)] + (gb == 0 ? own : 0);
         e.push_back({std::max(la, lb), std::min(la, lb), static_cast<Index>(k)});

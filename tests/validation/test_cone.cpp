@@ -28,7 +28,7 @@ TEST_CASE("a disk with radial channels inflates to the predicted cone", "[physic
   simulate::SimulateResult r = simulate::run_simulate(in, cfg);
   INFO("status " << solve::to_string(r.report.status) << " after " << r.report.iterations << " iterations");
   REQUIRE(r.report.status == solve::NewtonStatus::Converged);
-  sheet::InflatableSheet s(r.mesh, r.physics);
+  const sheet::InflatableSheet& s = *r.sheet;
   const MatX3 P = s.positions(r.x, 0);
   const int walls = 24;
   const std::vector<double> radii = {24, 32, 40, 48};

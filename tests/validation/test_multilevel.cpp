@@ -64,7 +64,7 @@ TEST_CASE("multilevel inflation reaches the direct equilibrium", "[simulate][mul
                   << multi.levels[0].sim_dof << " DoF) + " << multi.report.iterations << " fine (" << multi.sim_dof << " DoF)");
   // Same shape up to a rigid motion (the free sheet's frame comes from its start): compare distances
   // between wall vertices, relative to the sheet's diagonal.
-  sheet::InflatableSheet sd(direct.mesh, direct.physics), sm(multi.mesh, multi.physics);
+  const sheet::InflatableSheet &sd = *direct.sheet, &sm = *multi.sheet;
   const MatX3 Pd = sd.positions(direct.x, 0), Pm = sm.positions(multi.x, 0);
   std::vector<Index> walls;
   for (Index v = 0; v < direct.mesh.num_vertices(); v += 7)

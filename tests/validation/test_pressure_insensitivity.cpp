@@ -27,7 +27,7 @@ TEST_CASE("doubling the pressure of a taut sheet hardly moves it", "[physics][va
   simulate::SimulateResult r2 = simulate::run_simulate(in2, cfg2);
   REQUIRE(r2.report.status == solve::NewtonStatus::Converged);
   REQUIRE(r1.mesh.num_vertices() == r2.mesh.num_vertices());
-  sheet::InflatableSheet s(r1.mesh, r1.physics);
+  const sheet::InflatableSheet& s = *r1.sheet;
   double max_move = 0;
   for (int sh = 0; sh < 2; ++sh) {
     const MatX3 P1 = s.positions(r1.x, sh), P2 = s.positions(r2.x, sh);

@@ -24,7 +24,7 @@ TEST_CASE("straight channels contract by (2w/pi + d)/(w + d) and keep their leng
     INFO("w/d = " << ratio << ": " << solve::to_string(r.report.status) << " after " << r.report.iterations
                   << " iterations, " << r.sim_dof << " DoF");
     REQUIRE(r.report.status == solve::NewtonStatus::Converged);
-    sheet::InflatableSheet s(r.mesh, r.physics);
+    const sheet::InflatableSheet& s = *r.sheet;
     const MatX3 P = s.positions(r.x, 0);
     auto centre = [&](int wall, double x) {
       return testing::deployed_point(r.mesh, P, Vec2(x, wall * (w + d) + d / 2));
