@@ -23,6 +23,7 @@ endif()
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CGAL 5 REQUIRED)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
+find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3.9 REQUIRED)
 find_package(spdlog REQUIRED)
@@ -37,6 +38,40 @@ find_package(LAPACK REQUIRED)
 add_library(inflatable_cholmod INTERFACE)
 target_include_directories(inflatable_cholmod SYSTEM INTERFACE ${CHOLMOD_INCLUDE_DIR})
 target_link_libraries(inflatable_cholmod INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY} ${LAPACK_LIBRARIES})
+
+# The OpenMP runtime. gcc compiles our loops, and Debian built CHOLMOD and OpenBLAS, against the GNU OpenMP
+# interface (GOMP_parallel, omp_*). LLVM's runtime (libomp, Debian libomp-dev) implements that interface too,
+# and the executable links it instead of libgomp, so that every OpenMP call in the process (ours, CHOLMOD's,
+# OpenBLAS's) resolves to it: a library loaded as a direct dependency comes before libgomp, which CHOLMOD and
+# OpenBLAS pull in indirectly, in the dynamic linker's lookup order. Why: libgomp makes a futex system call at
+# the end of every parallel region, even one serialised to a single thread. CHOLMOD's supernodal
+# factorization opens several such regions per supernode and per update (3.6 million system calls on the
+# forward design), and libomp runs a serialised region without any. The results are the same to the bit
+# (docs/simulate-performance.md, "(s21)"). INFLATABLE_OPENMP_RUNTIME=gnu keeps gcc's libgomp.
+set(INFLATABLE_OPENMP_RUNTIME "llvm" CACHE STRING "OpenMP runtime to link: llvm (libomp) or gnu (libgomp)")
+set_property(CACHE INFLATABLE_OPENMP_RUNTIME PROPERTY STRINGS llvm gnu)
+add_library(inflatable_openmp INTERFACE)
+if(INFLATABLE_OPENMP_RUNTIME STREQUAL "llvm")
+  file(GLOB _inflatable_llvm_libdirs LIST_DIRECTORIES true /usr/lib/llvm-*/lib)
+  find_library(INFLATABLE_LIBOMP NAMES omp HINTS ${_inflatable_llvm_libdirs})
+  if(NOT INFLATABLE_LIBOMP)
+    message(WARNING "LLVM's OpenMP runtime (libomp, Debian package libomp-dev) was not found: linking gcc's "
+                    "libgomp, which makes CHOLMOD's factorizations 20-30 % slower. scripts/setup installs it.")
+    set(INFLATABLE_OPENMP_RUNTIME "gnu")
+  endif()
+elseif(NOT INFLATABLE_OPENMP_RUNTIME STREQUAL "gnu")
+  message(FATAL_ERROR "INFLATABLE_OPENMP_RUNTIME must be llvm or gnu, not '${INFLATABLE_OPENMP_RUNTIME}'")
+endif()
+if(INFLATABLE_OPENMP_RUNTIME STREQUAL "llvm")
+  message(STATUS "OpenMP runtime: ${INFLATABLE_LIBOMP}")
+  target_compile_options(inflatable_openmp INTERFACE ${OpenMP_CXX_FLAGS})
+  target_link_libraries(inflatable_openmp INTERFACE ${INFLATABLE_LIBOMP} Threads::Threads ${CMAKE_DL_LIBS})
+  set(INFLATABLE_OPENMP_SONAME "libomp.so.5")
+else()
+  message(STATUS "OpenMP runtime: gcc's libgomp")
+  set(INFLATABLE_OPENMP_SONAME "libgomp.so.1")
+  target_link_libraries(inflatable_openmp INTERFACE OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS})
+endif()
 
 function(inflatable_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor)
@@ -57,7 +92,7 @@ list(FILTER INFLATABLE_CORE_SOURCES EXCLUDE REGEX ".*/src/app/.*")
 add_library(inflatable_core STATIC ${INFLATABLE_CORE_SOURCES})
 target_include_directories(inflatable_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include
                                                   ${CMAKE_CURRENT_BINARY_DIR}/generated)
-target_link_libraries(inflatable_core PUBLIC Eigen3::Eigen OpenMP::OpenMP_CXX nlohmann_json::nlohmann_json
+target_link_libraries(inflatable_core PUBLIC Eigen3::Eigen inflatable_openmp nlohmann_json::nlohmann_json
                                              spdlog::spdlog inflatable_cholmod
                                       PRIVATE CGAL::CGAL)
 target_compile_definitions(inflatable_core PUBLIC EIGEN_MPL2_ONLY)
@@ -85,7 +120,8 @@ if(INFLATABLE_BUILD_TESTS)
   target_compile_definitions(inflatable_tests PRIVATE
     INFLATABLE_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data/reference"
     INFLATABLE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
-    INFLATABLE_EXE="$<TARGET_FILE:inflatable>")
+    INFLATABLE_EXE="$<TARGET_FILE:inflatable>"
+    INFLATABLE_OPENMP_SONAME="${INFLATABLE_OPENMP_SONAME}")
   add_dependencies(inflatable_tests inflatable)
   inflatable_warnings(inflatable_tests)
   include(Catch)

@@ -12,6 +12,7 @@
 
 int main(int argc, char** argv) {
   using namespace inflatable;
+  keep_freed_memory();
   CLI::App app{"inflatable: computational inverse design of surface-based inflatables (units: mm)"};
   app.set_version_flag("--version", std::string("inflatable ") + kVersion);
   std::string log_level = "info";

@@ -280,6 +280,7 @@ int run(const SimulateArgs& a) {
   j["channel_width_mm"] = r.channel_width_mm;
   j["bending_stiffness_nmm"] = r.physics.bending_stiffness;
   j["threads"] = num_threads();
+  j["openmp_runtime"] = openmp_runtime();
   j["timings_s"] = {{"mesh", r.t_mesh},
                     {"setup", r.t_setup},
                     {"solve", r.t_solve},

@@ -5,10 +5,12 @@
 #include <catch2/catch.hpp>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <string>
 
+#include "inflatable/core/parallel.hpp"
 #include "inflatable/solve/cholmod.hpp"
 #include "../support/thread_count.hpp"
 
@@ -285,4 +287,29 @@ TEST_CASE("CHOLMOD's split factorization stays exact after a half stopped at an 
     // A shift that makes the corner definite again factorizes too.
     CHECK(s.factorize(bad, 6.0));
   }
+}
+
+TEST_CASE("The OpenMP runtime that CHOLMOD and OpenBLAS call is the one the build linked", "[cholmod][openmp]") {
+  // CMakeLists.txt links LLVM's libomp ahead of the libgomp that CHOLMOD and OpenBLAS pull in, so that their
+  // parallel regions run on it. The check is the dynamic linker's global lookup, which binds their calls too.
+  CHECK(openmp_runtime() == INFLATABLE_OPENMP_SONAME);
+  // Nested regions are serialised the same way on either runtime (run_two and with_cholmod_threads rely on it).
+  const int saved = omp_get_max_active_levels();
+  omp_set_max_active_levels(1);
+  int inner_threads = 0, outer_threads = 0;
+#pragma omp parallel num_threads(2)
+  {
+#pragma omp master
+    {
+      outer_threads = omp_get_num_threads();
+#pragma omp parallel num_threads(4)
+      {
+#pragma omp master
+        inner_threads = omp_get_num_threads();
+      }
+    }
+  }
+  omp_set_max_active_levels(saved);
+  CHECK(inner_threads == 1);
+  CHECK(outer_threads == std::min(2, omp_get_max_threads()));
 }
