@@ -187,13 +187,15 @@ void configure(cholmod_common& c) {
   c.print = 0;
   c.error_handler = nullptr;
   // Supernode amalgamation (relaxed supernodes): CHOLMOD's defaults (nrelax 4, 16, 48) are tuned for
-  // scalar problems; every node here has 3 DoF and a 3x3 block per mesh edge. Merging up to 4x larger
-  // supernodes adds a few explicit zeros but feeds the BLAS larger blocks: measured per factorization
-  // on the forward design (33 000 DoF) 89 -> 60 ms, at 410 000 DoF 2.65 -> 2.2 s (one thread) and
-  // -> 1.6-2.0 s (two BLAS threads), for 13 % more factor memory (1.05 -> 1.19 GiB peak).
-  c.nrelax[0] = 16;
-  c.nrelax[1] = 64;
-  c.nrelax[2] = 192;
+  // scalar problems; every node here has 3 DoF and a 3x3 block per mesh edge. Merging larger supernodes
+  // adds a few explicit zeros but feeds the BLAS larger blocks. With libgomp, whose every parallel region
+  // (CHOLMOD opens several per supernode) cost a system call, 4x the defaults was best (forward design 89 ->
+  // 60 ms per factorization). With libomp (CMakeLists.txt) 2x is: per fine factorization on the forward
+  // design (split, three runs each) 21.0-21.2 ms against 22.3-22.5 ms for 4x and 23.4-23.8 ms for 1x; at
+  // 402 231 DoF 799-821 ms against 836-843 ms (4x) and 812-821 ms (1x), and 86 MB less peak memory than 4x.
+  c.nrelax[0] = 8;
+  c.nrelax[1] = 32;
+  c.nrelax[2] = 96;
 }
 
 // One entry of a lower triangle: row >= col, and k, the index of its value in the caller's pattern.
