@@ -121,6 +121,9 @@ namespace {
 //   forever when the runtime hands it fewer.
 // - n <= 0 (automatic): the OpenMP threads the caller allows (allowed_threads).
 // - n > 1 inside a parallel region (a host teams region may not be nested there): as n = 1.
+// The program runs on LLVM's libomp (CMakeLists.txt), where a serialised region costs no system call; with gcc's
+// libgomp (INFLATABLE_OPENMP_RUNTIME=gnu) each one still ends with a futex wake, which the measurements
+// above include.
 // - Only one thread allowed (omp_get_max_threads() == 1) outside any region: a host teams region with
 //   thread_limit 1, for the same reason.
 // Threads a call may use: n, or for n <= 0 the OpenMP threads the caller allows (OMP_NUM_THREADS,
