@@ -41,36 +41,52 @@ target_link_libraries(inflatable_cholmod INTERFACE ${CHOLMOD_LIBRARY} ${SUITESPA
 
 # The OpenMP runtime. gcc compiles our loops, and Debian built CHOLMOD and OpenBLAS, against the GNU OpenMP
 # interface (GOMP_parallel, omp_*). LLVM's runtime (libomp, Debian libomp-dev) implements that interface too,
-# and the executable links it instead of libgomp, so that every OpenMP call in the process (ours, CHOLMOD's,
-# OpenBLAS's) resolves to it: a library loaded as a direct dependency comes before libgomp, which CHOLMOD and
-# OpenBLAS pull in indirectly, in the dynamic linker's lookup order. Why: libgomp makes a futex system call at
-# the end of every parallel region, even one serialised to a single thread. CHOLMOD's supernodal
-# factorization opens several such regions per supernode and per update (3.6 million system calls on the
-# forward design), and libomp runs a serialised region without any. The results are the same to the bit
-# (docs/simulate-performance.md, "(s21)"). INFLATABLE_OPENMP_RUNTIME=gnu keeps gcc's libgomp.
-set(INFLATABLE_OPENMP_RUNTIME "llvm" CACHE STRING "OpenMP runtime to link: llvm (libomp) or gnu (libgomp)")
-set_property(CACHE INFLATABLE_OPENMP_RUNTIME PROPERTY STRINGS llvm gnu)
-add_library(inflatable_openmp INTERFACE)
-if(INFLATABLE_OPENMP_RUNTIME STREQUAL "llvm")
+# with libgomp's symbol versions (GOMP_4.0, OMP_1.0, ...), and the executable links it instead of libgomp, so
+# that every OpenMP call in the process (ours, CHOLMOD's, OpenBLAS's) resolves to it: a direct dependency
+# comes before libgomp, which CHOLMOD and OpenBLAS pull in indirectly, in the dynamic linker's lookup order.
+# Why: libgomp makes a futex system call at the end of every parallel region, even one serialised to a
+# single thread. CHOLMOD's supernodal factorization opens several such regions per supernode and per update
+# (3.6 million system calls on the forward design), and libomp runs a serialised region without any. The
+# results are the same to the bit (docs/simulate-performance.md, "(s21)"). INFLATABLE_OPENMP_RUNTIME: auto
+# (libomp when found, else libgomp with a warning), llvm (libomp or a configure error; scripts/setup asks
+# for it) or gnu (gcc's libgomp).
+set(INFLATABLE_OPENMP_RUNTIME "auto" CACHE STRING "OpenMP runtime to link: auto, llvm (libomp) or gnu (libgomp)")
+set_property(CACHE INFLATABLE_OPENMP_RUNTIME PROPERTY STRINGS auto llvm gnu)
+if(NOT INFLATABLE_OPENMP_RUNTIME MATCHES "^(auto|llvm|gnu)$")
+  message(FATAL_ERROR "INFLATABLE_OPENMP_RUNTIME must be auto, llvm or gnu, not '${INFLATABLE_OPENMP_RUNTIME}'")
+endif()
+set(INFLATABLE_OPENMP "gnu")
+if(NOT INFLATABLE_OPENMP_RUNTIME STREQUAL "gnu")
+  if(INFLATABLE_LIBOMP AND NOT EXISTS "${INFLATABLE_LIBOMP}")
+    unset(INFLATABLE_LIBOMP CACHE)  # e.g. removed by an LLVM upgrade
+  endif()
+  # The runtime under its own name in the system's library directories first (the program then needs no run
+  # path), else the newest LLVM's library directory.
+  find_library(INFLATABLE_LIBOMP NAMES libomp.so.5 omp)
   file(GLOB _inflatable_llvm_libdirs LIST_DIRECTORIES true /usr/lib/llvm-*/lib)
-  find_library(INFLATABLE_LIBOMP NAMES omp HINTS ${_inflatable_llvm_libdirs})
-  if(NOT INFLATABLE_LIBOMP)
+  list(SORT _inflatable_llvm_libdirs COMPARE NATURAL ORDER DESCENDING)
+  find_library(INFLATABLE_LIBOMP NAMES omp libomp.so.5 HINTS ${_inflatable_llvm_libdirs} NO_DEFAULT_PATH)
+  if(INFLATABLE_LIBOMP)
+    set(INFLATABLE_OPENMP "llvm")
+  elseif(INFLATABLE_OPENMP_RUNTIME STREQUAL "llvm")
+    message(FATAL_ERROR "LLVM's OpenMP runtime (libomp, Debian package libomp-dev) was not found; install it "
+                        "(scripts/setup does) or configure with -DINFLATABLE_OPENMP_RUNTIME=gnu")
+  else()
     message(WARNING "LLVM's OpenMP runtime (libomp, Debian package libomp-dev) was not found: linking gcc's "
                     "libgomp, which makes CHOLMOD's factorizations 20-30 % slower. scripts/setup installs it.")
-    set(INFLATABLE_OPENMP_RUNTIME "gnu")
   endif()
-elseif(NOT INFLATABLE_OPENMP_RUNTIME STREQUAL "gnu")
-  message(FATAL_ERROR "INFLATABLE_OPENMP_RUNTIME must be llvm or gnu, not '${INFLATABLE_OPENMP_RUNTIME}'")
 endif()
-if(INFLATABLE_OPENMP_RUNTIME STREQUAL "llvm")
+add_library(inflatable_openmp INTERFACE)
+if(INFLATABLE_OPENMP STREQUAL "llvm")
   message(STATUS "OpenMP runtime: ${INFLATABLE_LIBOMP}")
-  target_compile_options(inflatable_openmp INTERFACE ${OpenMP_CXX_FLAGS})
+  separate_arguments(_inflatable_openmp_flags UNIX_COMMAND "${OpenMP_CXX_FLAGS}")
+  target_compile_options(inflatable_openmp INTERFACE ${_inflatable_openmp_flags})
   target_link_libraries(inflatable_openmp INTERFACE ${INFLATABLE_LIBOMP} Threads::Threads ${CMAKE_DL_LIBS})
-  set(INFLATABLE_OPENMP_SONAME "libomp.so.5")
+  set(INFLATABLE_OPENMP_LIBRARY "libomp")
 else()
   message(STATUS "OpenMP runtime: gcc's libgomp")
-  set(INFLATABLE_OPENMP_SONAME "libgomp.so.1")
   target_link_libraries(inflatable_openmp INTERFACE OpenMP::OpenMP_CXX ${CMAKE_DL_LIBS})
+  set(INFLATABLE_OPENMP_LIBRARY "libgomp")
 endif()
 
 function(inflatable_warnings target)
@@ -102,6 +118,7 @@ inflatable_warnings(inflatable_core)
 # ---- the program -------------------------------------------------------------------------------------
 add_executable(inflatable ${CMAKE_CURRENT_SOURCE_DIR}/src/app/main.cpp)
 target_link_libraries(inflatable PRIVATE inflatable_core CLI11::CLI11)
+target_compile_definitions(inflatable PRIVATE INFLATABLE_OPENMP_LLVM=$<STREQUAL:${INFLATABLE_OPENMP},llvm>)
 inflatable_warnings(inflatable)
 install(TARGETS inflatable RUNTIME DESTINATION bin)
 
@@ -121,7 +138,7 @@ if(INFLATABLE_BUILD_TESTS)
     INFLATABLE_SHARED_DATA="${CMAKE_CURRENT_SOURCE_DIR}/../shared/data/reference"
     INFLATABLE_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
     INFLATABLE_EXE="$<TARGET_FILE:inflatable>"
-    INFLATABLE_OPENMP_SONAME="${INFLATABLE_OPENMP_SONAME}")
+    INFLATABLE_OPENMP_LIBRARY="${INFLATABLE_OPENMP_LIBRARY}")
   add_dependencies(inflatable_tests inflatable)
   inflatable_warnings(inflatable_tests)
   include(Catch)

@@ -1,14 +1,68 @@
 // inflatable: computational inverse design of surface-based inflatables.
 // The ONE top-level catch that maps errors to exit codes (README.md, "Exit codes").
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 #include <iostream>
 #include <new>
+#include <string>
+#include <utility>
+#include <vector>
 
 #include "inflatable/cli/commands.hpp"
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/log.hpp"
 #include "inflatable/core/parallel.hpp"
 #include "inflatable/core/version.hpp"
+
+#if INFLATABLE_OPENMP_LLVM
+namespace {
+// The program runs its OpenMP on LLVM's libomp, but CHOLMOD and OpenBLAS load gcc's libgomp as well, and
+// libgomp's constructor pins the main thread to the first place when OMP_PROC_BIND, OMP_PLACES or
+// GOMP_CPU_AFFINITY ask for binding. libomp, which OpenBLAS's constructor starts next, then takes that one
+// core for the whole machine and runs everything on one thread (measured: OMP_PROC_BIND=true made the
+// radial-disk sample take 6.0 s on one thread instead of 3.6 s on two). So these variables are taken out of
+// the environment before any library constructor runs (the .preinit_array functions of an executable run
+// before the constructors of its shared libraries), put back in main, and reported as ignored.
+constexpr const char* kBindingVariables[] = {"OMP_PROC_BIND", "OMP_PLACES", "GOMP_CPU_AFFINITY"};
+std::vector<std::pair<std::string, std::string>>* g_held_binding = nullptr;
+// libc has not set up getenv yet at this point: the entries are taken out of the initial environment array
+// itself (envp, which libc then adopts as `environ`), the rest moved up.
+void hold_binding_variables(int, char**, char** envp) {
+  if (envp == nullptr) return;
+  char** out = envp;
+  for (char** e = envp; *e != nullptr; ++e) {
+    const std::string entry = *e;
+    const auto eq = entry.find('=');
+    const std::string name = entry.substr(0, eq);
+    bool held = false;
+    for (const char* b : kBindingVariables) held = held || name == b;
+    if (held && eq != std::string::npos) {
+      if (!g_held_binding) g_held_binding = new std::vector<std::pair<std::string, std::string>>();
+      g_held_binding->emplace_back(name, entry.substr(eq + 1));
+    } else {
+      *out++ = *e;
+    }
+  }
+  *out = nullptr;
+}
+__attribute__((section(".preinit_array"), used)) void (*const k_hold_binding_variables)(int, char**, char**) =
+    hold_binding_variables;
+
+// Puts the variables back (for child processes) and says that they were ignored.
+void release_binding_variables() {
+  if (!g_held_binding) return;
+  std::string names;
+  for (const auto& [name, value] : *g_held_binding) {
+    setenv(name.c_str(), value.c_str(), 1);
+    names += (names.empty() ? "" : ", ") + name + "=" + value;
+  }
+  spdlog::warn("thread binding is not supported by this build's OpenMP set-up (libomp next to CHOLMOD's libgomp); "
+               "ignored: {}", names);
+  delete g_held_binding;
+  g_held_binding = nullptr;
+}
+}  // namespace
+#endif
 
 int main(int argc, char** argv) {
   using namespace inflatable;
@@ -43,6 +97,9 @@ int main(int argc, char** argv) {
   }
   try {
     setup_logging(log_level, quiet);
+#if INFLATABLE_OPENMP_LLVM
+    release_binding_variables();
+#endif
     if (threads > 0) set_num_threads(threads);
     if (app.got_subcommand("flatten")) return flatten();
     if (app.got_subcommand("trace")) return trace();

@@ -121,11 +121,11 @@ namespace {
 //   forever when the runtime hands it fewer.
 // - n <= 0 (automatic): the OpenMP threads the caller allows (allowed_threads).
 // - n > 1 inside a parallel region (a host teams region may not be nested there): as n = 1.
+// - Only one thread allowed (omp_get_max_threads() == 1) outside any region: a host teams region with
+//   thread_limit 1, for the same reason.
 // The program runs on LLVM's libomp (CMakeLists.txt), where a serialised region costs no system call; with gcc's
 // libgomp (INFLATABLE_OPENMP_RUNTIME=gnu) each one still ends with a futex wake, which the measurements
 // above include.
-// - Only one thread allowed (omp_get_max_threads() == 1) outside any region: a host teams region with
-//   thread_limit 1, for the same reason.
 // Threads a call may use: n, or for n <= 0 the OpenMP threads the caller allows (OMP_NUM_THREADS,
 // --threads); at most one per core.
 int allowed_threads(int n) {
@@ -193,7 +193,8 @@ void configure(cholmod_common& c) {
   // scalar problems; every node here has 3 DoF and a 3x3 block per mesh edge. Merging larger supernodes
   // adds a few explicit zeros but feeds the BLAS larger blocks. With libgomp, whose every parallel region
   // (CHOLMOD opens several per supernode) cost a system call, 4x the defaults was best (forward design 89 ->
-  // 60 ms per factorization). With libomp (CMakeLists.txt) 2x is: per fine factorization on the forward
+  // 60 ms per factorization; s12, before the split). With libomp (CMakeLists.txt) 2x is, and both runtimes now
+  // use it (the gnu build is the fallback and was not measured again): per fine factorization on the forward
   // design (split, three runs each) 21.0-21.2 ms against 22.3-22.5 ms for 4x and 23.4-23.8 ms for 1x; at
   // 402 231 DoF 799-821 ms against 836-843 ms (4x) and 812-821 ms (1x), and 86 MB less peak memory than 4x.
   c.nrelax[0] = 8;

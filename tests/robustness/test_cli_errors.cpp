@@ -1,6 +1,7 @@
 // Bad inputs through the real program: each gives a one-line error naming the file and the rule, a
 // documented exit code (README "Exit codes": 3 input, 4 config) and no output files.
 #include <catch2/catch.hpp>
+#include <omp.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -149,4 +150,35 @@ TEST_CASE("the --threads option: out-of-range values are usage errors, 1 and 2 t
   CHECK(a == b);
   fs::remove_all(d / "out_t1");
   fs::remove_all(d / "out_t2");
+}
+
+TEST_CASE("thread-binding variables are reported as ignored and do not cut the program to one core",
+          "[robustness][cli][openmp]") {
+  // With libomp next to CHOLMOD's libgomp, libgomp's start-up would pin the main thread to one core and
+  // libomp would then run everything on it (src/app/main.cpp). The program takes the variables out first.
+  if (std::string(INFLATABLE_OPENMP_LIBRARY) != "libomp") {
+    SUCCEED("gnu build: binding is libgomp's own");
+    return;
+  }
+  const fs::path d = scratch();
+  write(d / "bind.obj", square_curves());
+  write(d / "bind_fused.txt", "10 10\n");
+  const fs::path out = d / "out_bind";
+  fs::remove_all(out);
+  const inflatable::testing::CliRun r = inflatable::testing::run_cli(
+      "simulate " + (d / "bind.obj").string() + " --fused-points " + (d / "bind_fused.txt").string() + " --out " +
+          out.string(),
+      "OMP_PROC_BIND=true OMP_PLACES=cores");
+  INFO(r.err);
+  REQUIRE(r.code == 0);
+  CHECK(r.err.find("ignored: ") != std::string::npos);
+  CHECK(r.err.find("OMP_PROC_BIND=true") != std::string::npos);
+  CHECK(r.err.find("OMP_PLACES=cores") != std::string::npos);
+  std::ifstream in(out / "simulate.json");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  // The same thread count as this process, which runs without the variables.
+  const int expected = omp_get_max_threads();
+  CHECK(ss.str().find("\"threads\": " + std::to_string(expected) + ",") != std::string::npos);
+  fs::remove_all(out);
 }

@@ -24,9 +24,11 @@ inline std::filesystem::path scratch_dir(const std::string& name) {
 }
 
 // Runs `inflatable ARGS` (stdout discarded) and returns its exit code (-1 if it did not exit) and stderr.
-inline CliRun run_cli(const std::string& args) {
+// env: variable assignments for the shell to put before the command ("NAME=value ..."), or empty.
+inline CliRun run_cli(const std::string& args, const std::string& env = "") {
   const std::filesystem::path errf = scratch_dir("inflatable_cli") / "stderr.txt";
-  const std::string cmd = std::string(INFLATABLE_EXE) + " " + args + " > /dev/null 2> " + errf.string();
+  const std::string cmd = (env.empty() ? "" : env + " ") + std::string(INFLATABLE_EXE) + " " + args +
+                          " > /dev/null 2> " + errf.string();
   const int st = std::system(cmd.c_str());
   std::ifstream in(errf);
   std::stringstream ss;

@@ -5,7 +5,6 @@
 #include <catch2/catch.hpp>
 #include <omp.h>
 
-#include <algorithm>
 #include <cmath>
 #include <optional>
 #include <string>
@@ -291,9 +290,17 @@ TEST_CASE("CHOLMOD's split factorization stays exact after a half stopped at an 
 
 TEST_CASE("The OpenMP runtime that CHOLMOD and OpenBLAS call is the one the build linked", "[cholmod][openmp]") {
   // CMakeLists.txt links LLVM's libomp ahead of the libgomp that CHOLMOD and OpenBLAS pull in, so that their
-  // parallel regions run on it. The check is the dynamic linker's global lookup, which binds their calls too.
-  CHECK(openmp_runtime() == INFLATABLE_OPENMP_SONAME);
+  // parallel regions run on it. openmp_runtime() looks GOMP_parallel up at the version CHOLMOD and OpenBLAS
+  // reference (GOMP_4.0) in the dynamic linker's global scope, which is where their calls bind.
+  const std::string runtime = openmp_runtime();
+  INFO("runtime: " << runtime);
+  CHECK(runtime.rfind(std::string(INFLATABLE_OPENMP_LIBRARY) + ".so", 0) == 0);
   // Nested regions are serialised the same way on either runtime (run_two and with_cholmod_threads rely on it).
+  // Two threads are only guaranteed where run_two itself would use two.
+  if (omp_get_max_threads() < 2 || omp_get_num_procs() < 2 || omp_get_thread_limit() < 2 || omp_get_dynamic()) {
+    WARN("fewer than two OpenMP threads available: the nested-region check is skipped");
+    return;
+  }
   const int saved = omp_get_max_active_levels();
   omp_set_max_active_levels(1);
   int inner_threads = 0, outer_threads = 0;
@@ -310,6 +317,6 @@ TEST_CASE("The OpenMP runtime that CHOLMOD and OpenBLAS call is the one the buil
     }
   }
   omp_set_max_active_levels(saved);
+  CHECK(outer_threads == 2);
   CHECK(inner_threads == 1);
-  CHECK(outer_threads == std::min(2, omp_get_max_threads()));
 }

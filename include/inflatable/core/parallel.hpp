@@ -15,12 +15,12 @@ namespace inflatable {
 int num_threads();       // threads used by parallel loops (omp_get_max_threads)
 void set_num_threads(int n);  // sets them (omp_set_num_threads; the CLI's --threads)
 int this_thread_index();  // index of the calling thread inside a parallel region, 0 outside
-// File name of the OpenMP runtime that serves the process's parallel regions (the library that defines
-// GOMP_parallel first in the dynamic linker's lookup order, so also the one CHOLMOD and OpenBLAS call):
-// "libomp.so.5" for LLVM's, "libgomp.so.1" for gcc's (CMakeLists.txt, INFLATABLE_OPENMP_RUNTIME).
+// File name of the OpenMP runtime that serves the process's parallel regions (the library whose
+// GOMP_parallel@GOMP_4.0 comes first in the dynamic linker's global lookup, so the one CHOLMOD and OpenBLAS
+// call): "libomp.so.5" for LLVM's, "libgomp.so.1" for gcc's (CMakeLists.txt, INFLATABLE_OPENMP_RUNTIME).
 std::string openmp_runtime();
-// Makes freed memory stay in the process's heap for reuse instead of going back to the system (glibc's
-// mmap and trim thresholds raised to 2 GiB). Call once at start-up. See the definition for why.
+// Makes freed memory stay in the main heap for reuse instead of going back to the system (glibc's mmap and
+// trim thresholds raised to 2 GiB). Call once at start-up. See the definition for why.
 void keep_freed_memory();
 
 template <class Body>
