@@ -2,6 +2,7 @@
 // The ONE top-level catch that maps errors to exit codes (README.md, "Exit codes").
 #include <CLI/CLI.hpp>
 #include <cstdlib>
+#include <cstring>
 #include <iostream>
 #include <new>
 #include <string>
@@ -31,14 +32,14 @@ void hold_binding_variables(int, char**, char** envp) {
   if (envp == nullptr) return;
   char** out = envp;
   for (char** e = envp; *e != nullptr; ++e) {
-    const std::string entry = *e;
-    const auto eq = entry.find('=');
-    const std::string name = entry.substr(0, eq);
-    bool held = false;
-    for (const char* b : kBindingVariables) held = held || name == b;
-    if (held && eq != std::string::npos) {
+    const char* held = nullptr;  // the variable's name when *e is "NAME=value" for a binding variable
+    for (const char* b : kBindingVariables) {
+      const std::size_t n = std::strlen(b);
+      if (std::strncmp(*e, b, n) == 0 && (*e)[n] == '=') held = b;
+    }
+    if (held) {
       if (!g_held_binding) g_held_binding = new std::vector<std::pair<std::string, std::string>>();
-      g_held_binding->emplace_back(name, entry.substr(eq + 1));
+      g_held_binding->emplace_back(held, *e + std::strlen(held) + 1);
     } else {
       *out++ = *e;
     }
