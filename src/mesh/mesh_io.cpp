@@ -4,7 +4,6 @@
 #include <array>
 #include <cctype>
 #include <cerrno>
-#include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -22,6 +21,7 @@
 
 #include "inflatable/core/atomic_file.hpp"
 #include "inflatable/core/error.hpp"
+#include "inflatable/core/text_writer.hpp"
 #include "inflatable/mesh/obj_io.hpp"
 
 namespace inflatable::mesh {
@@ -752,12 +752,11 @@ TriMesh read_msh(const std::string& path, const std::string& data) {
 
 // ---- writers -----------------------------------------------------------------------------------------
 
-// prefix, then a b c in their shortest exact decimal form (std::to_chars, as TextWriter), then a newline.
+// prefix, then a b c in their shortest exact decimal form (append_number), then a newline.
 std::string fmt3(const char* prefix, double a, double b, double c) {
   std::string s(prefix);
-  char buf[40];
   for (const double x : {a, b, c}) {
-    s.append(buf, std::to_chars(buf, buf + sizeof buf, x).ptr);
+    append_number(s, x);
     s.push_back(' ');
   }
   s.back() = '\n';

@@ -12,6 +12,13 @@
 
 namespace inflatable {
 
+// Appends x to s: a double in its shortest exact decimal form, an integer in full (std::to_chars).
+template <class T>
+void append_number(std::string& s, T x) {
+  char b[40];
+  s.append(b, std::to_chars(b, b + sizeof b, x).ptr);
+}
+
 class TextWriter {
  public:
   explicit TextWriter(std::ostream& out) : out_(out) { buf_.reserve(kChunk + 512); }
@@ -32,9 +39,7 @@ class TextWriter {
   template <class T, std::enable_if_t<std::is_arithmetic_v<T> && !std::is_same_v<T, char> &&
                                           !std::is_same_v<T, bool>, int> = 0>
   TextWriter& operator<<(T x) {
-    char b[40];
-    const std::to_chars_result r = std::to_chars(b, b + sizeof b, x);
-    buf_.append(b, r.ptr);
+    append_number(buf_, x);
     return spill();
   }
   void flush() {
