@@ -372,19 +372,16 @@ void InflatableSheet::hessian(const VecX& x, std::vector<double>& values, double
   parallel_for_phases(schedule_, [&](Index e) {
     const Index f = e < m ? e : e - m;
     const Mat3 X = corners(x, e);
-    Mat9 He, Hp;
+    Mat9 He;
     membrane_element(X, rest_[f], params(f), nullptr, &He, nullptr, project);
-    if (!wall_face_[f]) {
-      pressure_element(X, physics_.pressure, e < m ? 1.0 : -1.0, nullptr, &Hp);
-      He += Hp;
-    }
-    He *= scale;
+    if (!wall_face_[f]) add_pressure_hessian(X, physics_.pressure, e < m ? 1.0 : -1.0, He);
+    if (scale != 1.0) He *= scale;
     scatter_.scatter<3>(0, e, He, &elem_nodes_[3 * e], values.data());
   });
   parallel_for_phases(hinge_schedule_, [&](Index h) {
     Mat18 Hh;
     crease_pair_element(hinge_corners(x, h), hinge_kappa_[h], nullptr, &Hh, project);
-    Hh *= scale;
+    if (scale != 1.0) Hh *= scale;
     scatter_.scatter<kHingeNodes>(1, h, Hh, &hinge_nodes_[static_cast<std::size_t>(kHingeNodes * h)], values.data());
   });
   for (std::size_t i = 0; i < att_nodes_.size(); ++i) {

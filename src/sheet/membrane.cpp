@@ -26,6 +26,37 @@ inline TensionState classify(double lambda1, double lambda2) {
 }
 
 // v(u u^T) for a unit vector u.
+// sym_eig2 in two parts: the eigenvalues (all that the tension state needs) and, on request, the eigenvectors.
+struct Eig2Parts {
+  double d, b, r;
+  SymEig2 e;  // lambda and gap filled by eig2_values, q1 and q2 by eig2_vectors
+};
+
+inline void eig2_values(const Mat2& C, Eig2Parts& p) {
+  const double a = C(0, 0), c = C(1, 1), b = 0.5 * (C(0, 1) + C(1, 0));
+  const double m = 0.5 * (a + c);
+  const double d = 0.5 * (a - c);
+  const double r = std::sqrt(d * d + b * b);
+  p.d = d;
+  p.b = b;
+  p.r = r;
+  p.e.gap = 2.0 * r;
+  p.e.lambda[0] = m + r;
+  // The smaller eigenvalue from det / lambda_1 avoids cancellation when lambda_2 << lambda_1.
+  p.e.lambda[1] = p.e.lambda[0] > 0.0 ? (a * c - b * b) / p.e.lambda[0] : m - r;
+}
+
+inline void eig2_vectors(Eig2Parts& p) {
+  if (p.r == 0.0) {
+    p.e.q1 = Vec2(1.0, 0.0);
+  } else {
+    // Null vector of C - lambda_1 I; pick the representation whose norm is >= r (no cancellation).
+    Vec2 v = p.d >= 0.0 ? Vec2(p.d + p.r, p.b) : Vec2(p.b, p.r - p.d);
+    p.e.q1 = v / v.norm();
+  }
+  p.e.q2 = Vec2(-p.e.q1[1], p.e.q1[0]);
+}
+
 inline Vec3 outer_vec(const Vec2& u) { return Vec3(u[0] * u[0], u[1] * u[1], kSqrt2 * u[0] * u[1]); }
 
 inline void biaxial_density(const Mat2& C, double k, bool with_hessian, MembraneDensity& out) {
@@ -86,7 +117,9 @@ inline void relaxed_density(const Mat2& C, const MembraneParams& p, bool with_he
     biaxial_density(C, k, with_hessian, out);
     return;
   }
-  const SymEig2 e = sym_eig2(C);
+  Eig2Parts parts;
+  eig2_values(C, parts);
+  const SymEig2& e = parts.e;
   const TensionState s = classify(e.lambda[0], e.lambda[1]);
   out.state = s;
   if (s == TensionState::Biaxial) {
@@ -110,6 +143,7 @@ inline void relaxed_density(const Mat2& C, const MembraneParams& p, bool with_he
     return;
   }
   // Uniaxial: psi = k (l1 + 2 l1^{-1/2} - 3), dpsi/dC = k (1 - l1^{-3/2}) q1 q1^T.
+  eig2_vectors(parts);
   const double l1 = e.lambda[0];
   const double s1 = 1.0 / std::sqrt(l1);  // l1^{-1/2}
   const double s3 = s1 * s1 * s1;         // l1^{-3/2}
@@ -158,24 +192,10 @@ RestTriangle make_rest_triangle(const Vec2& p0, const Vec2& p1, const Vec2& p2) 
 }
 
 SymEig2 sym_eig2(const Mat2& C) {
-  const double a = C(0, 0), c = C(1, 1), b = 0.5 * (C(0, 1) + C(1, 0));
-  const double m = 0.5 * (a + c);
-  const double d = 0.5 * (a - c);
-  const double r = std::sqrt(d * d + b * b);
-  SymEig2 e;
-  e.gap = 2.0 * r;
-  e.lambda[0] = m + r;
-  // The smaller eigenvalue from det / lambda_1 avoids cancellation when lambda_2 << lambda_1.
-  e.lambda[1] = e.lambda[0] > 0.0 ? (a * c - b * b) / e.lambda[0] : m - r;
-  if (r == 0.0) {
-    e.q1 = Vec2(1.0, 0.0);
-  } else {
-    // Null vector of C - lambda_1 I; pick the representation whose norm is >= r (no cancellation).
-    Vec2 v = d >= 0.0 ? Vec2(d + r, b) : Vec2(b, r - d);
-    e.q1 = v / v.norm();
-  }
-  e.q2 = Vec2(-e.q1[1], e.q1[0]);
-  return e;
+  Eig2Parts p;
+  eig2_values(C, p);
+  eig2_vectors(p);
+  return p.e;
 }
 
 Vec3 sym_to_vec(const Mat2& A) { return Vec3(A(0, 0), A(1, 1), kSqrt2 * 0.5 * (A(0, 1) + A(1, 0))); }
@@ -199,8 +219,9 @@ Mat2 apply_density_hessian(const MembraneDensity& d, const Mat2& dC) {
 }
 
 TensionState classify_tension_state(const Mat2& C) {
-  const SymEig2 e = sym_eig2(C);
-  return classify(e.lambda[0], e.lambda[1]);
+  Eig2Parts p;
+  eig2_values(C, p);
+  return classify(p.e.lambda[0], p.e.lambda[1]);
 }
 
 Mat32 deformation_gradient(const Mat3& X, const RestTriangle& r) { return X * r.D.transpose(); }
@@ -218,13 +239,21 @@ double membrane_element(const Mat3& X, const RestTriangle& r, const MembranePara
   const Mat2 S = 2.0 * dens.dpsi_dC;  // PK2 stress
   Mat2 Sh = S;                         // stress in the geometric stiffness (its PSD part when projecting)
   if (hess && project) {
-    const SymEig2 es = sym_eig2(S);
-    if (es.lambda[1] < 0)
-      Sh = std::max(es.lambda[0], 0.0) * es.q1 * es.q1.transpose();
+    // The decompositions only where they can change something, with the same tests as before: sym_eig2's
+    // smaller eigenvalue is det / lambda_1 >= 0 whenever det >= 0 and the trace is positive (lambda_1 > 0), and
+    // the 3x3 eigenvalues come out of computeDirect the same with or without its eigenvectors.
+    const double sa = S(0, 0), sc = S(1, 1), sb = 0.5 * (S(0, 1) + S(1, 0));
+    if (!(sa * sc - sb * sb >= 0.0 && sa + sc > 0.0)) {
+      const SymEig2 es = sym_eig2(S);
+      if (es.lambda[1] < 0)
+        Sh = std::max(es.lambda[0], 0.0) * es.q1 * es.q1.transpose();
+    }
     Eigen::SelfAdjointEigenSolver<Mat3> el;
-    el.computeDirect(dens.d2psi_dC2);
-    if (el.eigenvalues()[0] < 0)
+    el.computeDirect(dens.d2psi_dC2, Eigen::EigenvaluesOnly);
+    if (el.eigenvalues()[0] < 0) {
+      el.computeDirect(dens.d2psi_dC2);
       dens.d2psi_dC2 = el.eigenvectors() * el.eigenvalues().cwiseMax(0.0).asDiagonal() * el.eigenvectors().transpose();
+    }
   }
 
   if (grad) {

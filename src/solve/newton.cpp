@@ -9,6 +9,12 @@
 
 namespace inflatable::solve {
 
+namespace {
+// Value arrays above this length are zeroed and gathered on the OpenMP threads (the forward design's Hessian
+// has about 700 000 values).
+constexpr std::ptrdiff_t kParallelCopy = 100000;
+}  // namespace
+
 std::string to_string(NewtonStatus s) {
   switch (s) {
     case NewtonStatus::Converged: return "converged";
@@ -123,9 +129,17 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     double scale = 1.0;
     auto assemble = [&] {
       Stopwatch th;
-      std::fill(full_values_.begin(), full_values_.end(), 0.0);
+      // The zero fill and the gather run on the OpenMP threads (plain copies: the same bits on any count).
+      const auto nfull = static_cast<std::ptrdiff_t>(full_values_.size());
+      const auto nred = static_cast<std::ptrdiff_t>(value_map_.size());
+      double* fv = full_values_.data();
+      double* rv = reduced_values_.data();
+      const Index* vm = value_map_.data();
+#pragma omp parallel for schedule(static) if (nfull > kParallelCopy)
+      for (std::ptrdiff_t k = 0; k < nfull; ++k) fv[k] = 0.0;
       problem_.hessian(full_values_);
-      for (std::size_t k = 0; k < value_map_.size(); ++k) reduced_values_[k] = full_values_[value_map_[k]];
+#pragma omp parallel for schedule(static) if (nred > kParallelCopy)
+      for (std::ptrdiff_t k = 0; k < nred; ++k) rv[k] = fv[vm[k]];
       rep.t_hessian += th.seconds();
       scale = 0;
       for (Index p : diag_pos_) scale = std::max(scale, std::abs(reduced_values_[p]));

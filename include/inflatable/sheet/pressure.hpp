@@ -20,4 +20,7 @@ double volume_element(const Mat3& X, double sign);
 
 double pressure_element(const Mat3& X, double pressure, double sign, Vec9* grad, Mat9* hess);
 
+// H += the Hessian of pressure_element (the assembly adds it to the membrane's without a temporary).
+void add_pressure_hessian(const Mat3& X, double pressure, double sign, Mat9& H);
+
 }  // namespace inflatable::sheet
