@@ -55,6 +55,8 @@ void NewtonSolver::prepare() {
   reduced_.col_ptr.assign(static_cast<std::size_t>(nf + 1), 0);
   reduced_.row_idx.clear();
   value_map_.clear();
+  reduced_.row_idx.reserve(static_cast<std::size_t>(full.nnz()));
+  value_map_.reserve(static_cast<std::size_t>(full.nnz()));
   // Columns of the reduced matrix, in order of the free variables (monotone map keeps rows sorted).
   for (Index jf = 0; jf < nf; ++jf) {
     const Index j = free_[jf];
