@@ -96,6 +96,12 @@ function(inflatable_warnings target)
   endif()
   if(INFLATABLE_NATIVE)
     target_compile_options(${target} PRIVATE -march=native)
+    # With the wider vector code GCC 12 reports false positives inside headers inlined into ours: "'__Y' (may be)
+    # used uninitialized" in its own AVX-512 intrinsics (GCC bug 105593, fixed in GCC 13) and "pointer may be used
+    # after realloc" in Eigen's aligned realloc. They are not in this project's code.
+    if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13)
+      target_compile_options(${target} PRIVATE -Wno-maybe-uninitialized -Wno-uninitialized -Wno-use-after-free)
+    endif()
   endif()
 endfunction()
 
