@@ -256,6 +256,7 @@ int run(const SimulateArgs& a) {
     for (const auto& l : r.levels) {
       lv.push_back({{"sim_dof", l.sim_dof},
                     {"max_triangle_area_mm2", l.max_triangle_area_mm2},
+                    {"edges_per_channel", l.edges_per_channel},
                     {"status", solve::to_string(l.status)},
                     {"iterations", l.iterations},
                     {"factorizations", l.factorizations},

@@ -42,7 +42,7 @@ const Json& default_config() {
     "boundary": { "mode": "free", "loops": [] },
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
-    "multilevel": { "max_levels": 3, "min_dof": 30000, "min_edges_per_channel": 3.0, "area_factor": 4.0, "coarse_grad_tol": 1e-6 },
+    "multilevel": { "max_levels": 3, "min_dof": 30000, "min_edges_per_channel": 3.0, "max_edges_per_channel": 10.0, "area_factor": 4.0, "coarse_grad_tol": 1e-6 },
     "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive", "blas_threads": 0, "split_factorization": true }
   })");
   return d;
@@ -75,6 +75,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/multilevel/max_levels", T::Integer, 0, 10, false, {}, "coarse levels solved first, coarsest first, each starting the next finer one (0 = off)"},
       {"/multilevel/min_dof", T::Integer, 0, 1e12, false, {}, "use coarse levels only when the sheet has at least this many simulation DoF"},
       {"/multilevel/min_edges_per_channel", T::Number, 1, 1000, false, {}, "coarse levels keep at least about this many triangle edges across a typical channel"},
+      {"/multilevel/max_edges_per_channel", T::Number, 1, 1000, false, {}, "coarse levels with more than about this many triangle edges across a typical channel are skipped (such a start does not shorten the fine level)"},
       {"/multilevel/area_factor", T::Number, 1.5, 100, false, {}, "largest-triangle area ratio between consecutive levels"},
       {"/multilevel/coarse_grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance of the coarse levels (nondimensional gradient norm)"},
       {"/newton/max_iterations", T::Integer, 1, 1e9, false, {}, "Newton iteration limit"},
@@ -419,12 +420,17 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     const double f = ml["area_factor"].get<double>();
     const double w = auto_triangle_area(input.layout, 1);  // area for one edge across a typical channel
     const double e_min = ml["min_edges_per_channel"].get<double>();
+    const double e_max = ml["max_edges_per_channel"].get<double>();
     const double a_max = w > 0 ? w / (e_min * e_min) : 0;  // coarsest area that keeps e_min edges
+    // Levels finer than e_max edges across a channel are skipped: the fine level's iteration count does not
+    // improve on a start better than that (docs/simulate-performance.md, "(s22)"), so they would only cost.
+    const double a_min = w / (e_max * e_max);
     if (fine_dof >= ml["min_dof"].get<Index>() && a_max > 0)
       for (double a = mo.max_area_mm2 * f;
            static_cast<int>(areas.size()) < ml["max_levels"].get<int>() && a <= a_max * (1 + 1e-9); a *= f)
-        areas.push_back(a);
+        if (a >= a_min * (1 - 1e-9)) areas.push_back(a);
   }
+  const double w_one = auto_triangle_area(input.layout, 1);
   std::vector<LevelSummary> levels;
   std::optional<SimulateResult> prev;
   const int nlev = static_cast<int>(areas.size()) + 1;
@@ -434,7 +440,8 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     mk.max_area_mm2 = areas[k];
     sheet::SheetMesh cm = sheet::mesh_layout(input.layout, mk);
     const int l = nlev - 1 - static_cast<int>(k);
-    spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2)", l, nlev, cm.num_vertices(), areas[k]);
+    spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2, about {:.1f} edges across a channel)", l,
+                 nlev, cm.num_vertices(), areas[k], w_one > 0 ? std::sqrt(w_one / areas[k]) : 0.0);
     std::optional<WarmStart> w;
     if (prev) w = prolongate(*prev, cm);
     SimulateResult rc = solve_on_mesh(std::move(cm), input, cfg, progress, w ? &*w : nullptr,
@@ -442,6 +449,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     LevelSummary ls;
     ls.sim_dof = rc.sim_dof;
     ls.max_triangle_area_mm2 = areas[k];
+    ls.edges_per_channel = w_one > 0 ? std::sqrt(w_one / areas[k]) : 0.0;
     ls.status = rc.report.status;
     ls.iterations = rc.report.iterations;
     ls.factorizations = rc.report.factorizations;

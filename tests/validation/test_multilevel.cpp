@@ -81,6 +81,30 @@ TEST_CASE("multilevel inflation reaches the direct equilibrium", "[simulate][mul
   CHECK(std::abs(multi.volume_mm3 - direct.volume_mm3) < 1e-3 * direct.volume_mm3);
 }
 
+TEST_CASE("multilevel levels lie between min_edges_per_channel and max_edges_per_channel", "[simulate][multilevel]") {
+  // 12 edges across a channel on the sheet itself; area_factor 4 halves the edges per level: 6, 3 (1.5 is
+  // below min_edges_per_channel 3). One Newton iteration per level: only the choice of levels is checked.
+  simulate::SimulateInput in;
+  in.layout = testing::channel_layout(3, 4.0, 2.0, 30.0, 1.0);
+  auto levels = [&](double max_edges) {
+    const Json user = {{"mesh", {{"auto_edges_per_channel", 12}}},
+                       {"newton", {{"max_iterations", 1}}},
+                       {"multilevel", {{"min_dof", 0}, {"max_edges_per_channel", max_edges}}}};
+    return simulate::run_simulate(in, resolve_config(simulate::default_config(), user, simulate::config_rules(), "test"))
+        .levels;
+  };
+  const auto both = levels(10.0);  // the default
+  REQUIRE(both.size() == 2);
+  CHECK(both[0].edges_per_channel == Approx(3.0).epsilon(0.01));  // coarsest first
+  CHECK(both[1].edges_per_channel == Approx(6.0).epsilon(0.01));
+  CHECK(both[1].sim_dof > 3 * both[0].sim_dof);
+  const auto coarsest = levels(5.0);  // the 6-edge level is skipped, the 3-edge one stays
+  REQUIRE(coarsest.size() == 1);
+  CHECK(coarsest[0].edges_per_channel == Approx(3.0).epsilon(0.01));
+  CHECK(coarsest[0].sim_dof == both[0].sim_dof);
+  CHECK(levels(2.0).empty());  // below min_edges_per_channel: no level is left
+}
+
 TEST_CASE("simulate's mesh.wall_min_angle reaches the mesher", "[simulate][validation]") {
   // Walls 0.1 mm wide between 4 mm channels: meshed from their outline, their triangles span the wall with
   // the channels' edge length (about 0.7 mm) along it; refined for the angle bound, none is below 20 degrees.

@@ -19,6 +19,7 @@ const std::vector<ConfigRule>& config_rules();
 struct LevelSummary {
   Index sim_dof = 0;
   double max_triangle_area_mm2 = 0;
+  double edges_per_channel = 0;  // about this many triangle edges across a typical channel (0: unknown)
   solve::NewtonStatus status = solve::NewtonStatus::MaxIterations;
   int iterations = 0, factorizations = 0;
   double t_total = 0;  // seconds: meshing and solving this level
