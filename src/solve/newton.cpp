@@ -94,6 +94,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
   VecX g(x.size()), gf(nf), d(nf), step_full = VecX::Zero(x.size()), x_trial;
   bool project = options_.adaptive_projection;
   int pd_streak = 0, indef_streak = 0;
+  bool last_iteration_shifted = false;
   problem_.set_hessian_projection(project);
 
   auto eval_energy = [&](const VecX& xv) {
@@ -149,6 +150,9 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     };
     assemble();
     double tau = 0;
+    if (options_.shift_carry_min > 0 && last_iteration_shifted && beta_ >= options_.shift_carry_min &&
+        beta_ <= options_.shift_carry_max)
+      tau = beta_;
     bool ok = false, fell_back = false;
     // The projected fallback, unless the solve stalls (history[k] holds iteration k's gradient norm).
     const int sw = options_.fallback_stall_window;
@@ -180,6 +184,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     rep.hessian_pd = (tau <= options_.pd_tolerance) && !fell_back;
     rep.fallback_iterations += fell_back ? 1 : 0;
     rep.stall_shifted_iterations += (fallback_phase && stalled && tau > 0) ? 1 : 0;
+    last_iteration_shifted = tau > 0;
     if (tau > 0) {
       ++rep.shifted_iterations;
       beta_ = std::max(tau / 2, options_.beta_min);

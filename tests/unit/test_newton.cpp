@@ -236,3 +236,72 @@ TEST_CASE("Adaptive projection: a fallback that stalls near a saddle gives way t
     }
   }
 }
+
+TEST_CASE("Newton's carried shift skips the unshifted attempts that follow a shifted iteration", "[solve][unit]") {
+  // E = (x - 1)^2 / 2 + eps (1 - cos y): from y = 3 down to pi/2 the Hessian diag(1, eps cos y) is slightly
+  // indefinite relative to its largest entry 1, so several iterations in a row need a small relative shift.
+  // Without carrying, each of them first tries unshifted; with it, the search starts at half the last shift.
+  class Weak : public Problem {
+   public:
+    Weak() {
+      pat_.n = 2;
+      pat_.col_ptr = {0, 1, 2};
+      pat_.row_idx = {0, 1};
+    }
+    Index num_vars() const override { return 2; }
+    void set_vars(const VecX& x) override { x_ = x; }
+    double energy() override { return 0.5 * (x_[0] - 1) * (x_[0] - 1) + kEps * (1 - std::cos(x_[1])); }
+    void gradient(VecX& g) override {
+      g.resize(2);
+      g << x_[0] - 1, kEps * std::sin(x_[1]);
+    }
+    const SparsityPattern& hessian_pattern() override { return pat_; }
+    void hessian(std::vector<double>& v) override { v = {1.0, kEps * std::cos(x_[1])}; }
+
+   private:
+    const double kEps = 1e-5;
+    VecX x_;
+    SparsityPattern pat_;
+  };
+  auto run = [](double carry, VecX& x) {
+    Weak w;
+    NewtonOptions o;
+    o.grad_tol = 1e-14;
+    o.shift_carry_min = carry;
+    x.resize(2);
+    x << 0.0, 3.0;
+    return NewtonSolver(w, o).solve(x);
+  };
+  VecX x0, x1;
+  const NewtonReport plain = run(0.0, x0), carried = run(1e-6, x1);
+  REQUIRE(plain.status == NewtonStatus::Converged);
+  REQUIRE(carried.status == NewtonStatus::Converged);
+  CHECK(std::abs(x0[0] - 1) < 1e-9);
+  CHECK(std::abs(x1[0] - 1) < 1e-9);
+  CHECK(std::abs(std::remainder(x0[1], 2 * M_PI)) < 1e-6);
+  CHECK(std::abs(std::remainder(x1[1], 2 * M_PI)) < 1e-6);
+  INFO("factorizations: " << plain.factorizations << " plain, " << carried.factorizations << " carried; shifted iterations "
+                          << plain.shifted_iterations << " and " << carried.shifted_iterations << "; iterations "
+                          << plain.iterations << " and " << carried.iterations);
+  CHECK(plain.shifted_iterations >= 2);
+  CHECK(carried.factorizations < plain.factorizations);
+  CHECK(carried.hessian_pd);
+}
+
+TEST_CASE("Newton carries no large shift", "[solve][unit]") {
+  // 1 - cos(x) from x = 3 needs relative shifts near 1 (its only diagonal entry is the negative one); they
+  // are above shift_carry_max, so carrying changes nothing.
+  auto run = [](double carry, double& x_final) {
+    Cosine c;
+    NewtonOptions o;
+    o.grad_tol = 1e-12;
+    o.shift_carry_min = carry;
+    return solve_cosine(c, o, x_final);
+  };
+  double x0 = 0, x1 = 0;
+  const NewtonReport plain = run(0.0, x0), carried = run(1e-6, x1);
+  REQUIRE(plain.status == NewtonStatus::Converged);
+  CHECK(carried.factorizations == plain.factorizations);
+  CHECK(carried.iterations == plain.iterations);
+  CHECK(x1 == x0);
+}
