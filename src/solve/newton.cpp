@@ -150,7 +150,8 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     };
     assemble();
     double tau = 0;
-    if (options_.shift_carry_min > 0 && last_iteration_shifted && beta_ >= options_.shift_carry_min &&
+    // The carried shift (NewtonOptions::shift_carry_min), in the projected phase only.
+    if (options_.shift_carry_min > 0 && project && last_iteration_shifted && beta_ >= options_.shift_carry_min &&
         beta_ <= options_.shift_carry_max)
       tau = beta_;
     bool ok = false, fell_back = false;

@@ -237,43 +237,52 @@ TEST_CASE("Adaptive projection: a fallback that stalls near a saddle gives way t
   }
 }
 
-TEST_CASE("Newton's carried shift skips the unshifted attempts that follow a shifted iteration", "[solve][unit]") {
-  // E = (x - 1)^2 / 2 + eps (1 - cos y): from y = 3 down to pi/2 the Hessian diag(1, eps cos y) is slightly
-  // indefinite relative to its largest entry 1, so several iterations in a row need a small relative shift.
-  // Without carrying, each of them first tries unshifted; with it, the search starts at half the last shift.
-  class Weak : public Problem {
-   public:
-    Weak() {
-      pat_.n = 2;
-      pat_.col_ptr = {0, 1, 2};
-      pat_.row_idx = {0, 1};
-    }
-    Index num_vars() const override { return 2; }
-    void set_vars(const VecX& x) override { x_ = x; }
-    double energy() override { return 0.5 * (x_[0] - 1) * (x_[0] - 1) + kEps * (1 - std::cos(x_[1])); }
-    void gradient(VecX& g) override {
-      g.resize(2);
-      g << x_[0] - 1, kEps * std::sin(x_[1]);
-    }
-    const SparsityPattern& hessian_pattern() override { return pat_; }
-    void hessian(std::vector<double>& v) override { v = {1.0, kEps * std::cos(x_[1])}; }
+// E = (x - 1)^2 / 2 + eps (1 - cos y): from y = 3 down to pi/2 the Hessian diag(1, eps cos y) is indefinite,
+// by eps relative to its largest entry 1. The problem has no projection of its own.
+class WeakMode : public Problem {
+ public:
+  explicit WeakMode(double eps) : eps_(eps) {
+    pat_.n = 2;
+    pat_.col_ptr = {0, 1, 2};
+    pat_.row_idx = {0, 1};
+  }
+  Index num_vars() const override { return 2; }
+  void set_vars(const VecX& x) override { x_ = x; }
+  double energy() override { return 0.5 * (x_[0] - 1) * (x_[0] - 1) + eps_ * (1 - std::cos(x_[1])); }
+  void gradient(VecX& g) override {
+    g.resize(2);
+    g << x_[0] - 1, eps_ * std::sin(x_[1]);
+  }
+  const SparsityPattern& hessian_pattern() override { return pat_; }
+  void hessian(std::vector<double>& v) override { v = {1.0, eps_ * std::cos(x_[1])}; }
 
-   private:
-    const double kEps = 1e-5;
-    VecX x_;
-    SparsityPattern pat_;
-  };
-  auto run = [](double carry, VecX& x) {
-    Weak w;
-    NewtonOptions o;
-    o.grad_tol = 1e-14;
-    o.shift_carry_min = carry;
-    x.resize(2);
-    x << 0.0, 3.0;
-    return NewtonSolver(w, o).solve(x);
-  };
+ private:
+  double eps_;
+  VecX x_;
+  SparsityPattern pat_;
+};
+
+// Solves WeakMode(eps) from (0, 3) with the adaptive projection held in its projected phase (or, with
+// exact_phase, in its exact phase from the second iteration on).
+NewtonReport solve_weak(double eps, double carry, bool exact_phase, VecX& x) {
+  WeakMode w(eps);
+  NewtonOptions o;
+  o.grad_tol = 1e-14;
+  o.shift_carry_min = carry;
+  o.adaptive_projection = true;
+  o.project_off_after = exact_phase ? 0 : 1000;
+  o.project_on_after = 1000;
+  o.projected_fallback = false;
+  x.resize(2);
+  x << 0.0, 3.0;
+  return NewtonSolver(w, o).solve(x);
+}
+
+TEST_CASE("Newton's carried shift skips the unshifted attempts that follow a shifted iteration", "[solve][unit]") {
+  // Several iterations in a row need a small relative shift. Without carrying, each of them first tries
+  // unshifted; with it, the search starts at half the last shift.
   VecX x0, x1;
-  const NewtonReport plain = run(0.0, x0), carried = run(1e-6, x1);
+  const NewtonReport plain = solve_weak(1e-5, 0.0, false, x0), carried = solve_weak(1e-5, 1e-6, false, x1);
   REQUIRE(plain.status == NewtonStatus::Converged);
   REQUIRE(carried.status == NewtonStatus::Converged);
   CHECK(std::abs(x0[0] - 1) < 1e-9);
@@ -281,27 +290,26 @@ TEST_CASE("Newton's carried shift skips the unshifted attempts that follow a shi
   CHECK(std::abs(std::remainder(x0[1], 2 * M_PI)) < 1e-6);
   CHECK(std::abs(std::remainder(x1[1], 2 * M_PI)) < 1e-6);
   INFO("factorizations: " << plain.factorizations << " plain, " << carried.factorizations << " carried; shifted iterations "
-                          << plain.shifted_iterations << " and " << carried.shifted_iterations << "; iterations "
-                          << plain.iterations << " and " << carried.iterations);
+                          << plain.shifted_iterations << " and " << carried.shifted_iterations);
   CHECK(plain.shifted_iterations >= 2);
   CHECK(carried.factorizations < plain.factorizations);
   CHECK(carried.hessian_pd);
 }
 
-TEST_CASE("Newton carries no large shift", "[solve][unit]") {
-  // 1 - cos(x) from x = 3 needs relative shifts near 1 (its only diagonal entry is the negative one); they
-  // are above shift_carry_max, so carrying changes nothing.
-  auto run = [](double carry, double& x_final) {
-    Cosine c;
-    NewtonOptions o;
-    o.grad_tol = 1e-12;
-    o.shift_carry_min = carry;
-    return solve_cosine(c, o, x_final);
+TEST_CASE("Newton carries no large shift and none in the exact phase", "[solve][unit]") {
+  auto same = [](const NewtonReport& a, const NewtonReport& b, const VecX& xa, const VecX& xb) {
+    CHECK(a.status == NewtonStatus::Converged);
+    CHECK(a.factorizations == b.factorizations);
+    CHECK(a.iterations == b.iterations);
+    CHECK(xa == xb);
   };
-  double x0 = 0, x1 = 0;
-  const NewtonReport plain = run(0.0, x0), carried = run(1e-6, x1);
-  REQUIRE(plain.status == NewtonStatus::Converged);
-  CHECK(carried.factorizations == plain.factorizations);
-  CHECK(carried.iterations == plain.iterations);
-  CHECK(x1 == x0);
+  VecX x0, x1;
+  // eps = 1: relative shifts near 1, above shift_carry_max.
+  const NewtonReport large0 = solve_weak(1.0, 0.0, false, x0), large1 = solve_weak(1.0, 1e-6, false, x1);
+  CHECK(large0.shifted_iterations >= 2);
+  same(large0, large1, x0, x1);
+  // Small shifts, but in the exact phase.
+  const NewtonReport exact0 = solve_weak(1e-5, 0.0, true, x0), exact1 = solve_weak(1e-5, 1e-6, true, x1);
+  CHECK(exact0.shifted_iterations >= 2);
+  same(exact0, exact1, x0, x1);
 }

@@ -55,12 +55,15 @@ struct NewtonOptions {
   // digits, i.e. only near-zero modes such as wrinkled film or slack walls are shifted).
   double pd_tolerance = 1e-9;
   double tau_max = 1e80;
-  // After a shifted iteration the next iteration's shift search starts at the carried shift (half the last
-  // one, beta) instead of at an unshifted attempt, while that lies in [shift_carry_min, shift_carry_max]. On
-  // a sheet that stays slightly indefinite for several iterations in a row (relative shifts of 1e-5 to 1e-4)
-  // this saves the failed unshifted attempts, each of which costs most of a factorization. Large shifts are
-  // not carried: halving them down to shift_carry_min would shift many iterations after the Hessian turned
-  // definite. 0 = every search starts unshifted.
+  // In the projected phase of the adaptive projection, after a shifted iteration the next iteration's shift
+  // search starts at the carried shift (half the last one, beta) instead of at an unshifted attempt, while
+  // that lies in [shift_carry_min, shift_carry_max]. A sheet whose projected Hessian (its pressure term is
+  // not projected) stays slightly indefinite for several iterations in a row (relative shifts of 1e-5 to
+  // 1e-4) so saves the failed unshifted attempts, each of which costs most of a factorization. Not in the
+  // exact phase, whose indefiniteness comes from tension states that switch from one iterate to the next: a
+  // carried shift there damps the soft modes for nothing (traced Lilium, free: 222 -> 240 iterations).
+  // Large shifts are not carried: halving them down to shift_carry_min would shift many iterations after
+  // the Hessian turned definite. 0 = every search starts unshifted.
   double shift_carry_min = 0;
   double shift_carry_max = 1e-3;
   // Optional second convergence test for energies with flat valleys (flattening): with a positive-definite
