@@ -81,7 +81,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/max_iterations", T::Integer, 1, 1e9, false, {}, "Newton iteration limit"},
       {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the nondimensional gradient norm"},
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
-      {"/newton/shift_carry_min", T::Number, 0, 1, false, {}, "after a shifted iteration the next shift search starts at half that shift while it is at least this (relative); 0 = always unshifted first"},
+      {"/newton/shift_carry_min", T::Number, 0, 1, false, {}, "in the projected phase, after a shifted iteration the next shift search starts at half that shift while it lies between this and 1e-3 (relative); 0 = always unshifted first"},
       {"/newton/projection", T::String, 0, 0, false, {"adaptive", "always", "off"}, "per-element PSD projection of the membrane and bending Hessians: adaptive = projected until 15 positive-definite iterations in a row, then exact (back on after 5 indefinite ones)"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS (and of a split factorization's dense part), at most one per core; 0 = automatic (the OpenMP threads, see --threads, when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1; a split factorization's dense part always on the OpenMP threads)"},
@@ -415,24 +415,24 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   // fraction of the cost, and the fine level then mostly rounds the channels' cross-sections.
   const Json& ml = cfg["multilevel"];
   std::vector<double> areas;  // coarse levels, finest first
+  const double w_one = auto_triangle_area(input.layout, 1);  // area for one edge across a typical channel (0: unknown)
+  const auto edges_across = [w_one](double area) { return w_one > 0 ? std::sqrt(w_one / area) : 0.0; };
   if (!input.has_mesh && !input.has_initial && !input.has_initial_state && !input.has_targets &&
       cfg["attraction"]["weight"].get<double>() == 0 && mo.max_area_mm2 > 0) {
     const Index fine_dof = 3 * (mesh.num_vertices() +
                                 static_cast<Index>(std::count(mesh.fused.begin(), mesh.fused.end(), char(0))));
     const double f = ml["area_factor"].get<double>();
-    const double w = auto_triangle_area(input.layout, 1);  // area for one edge across a typical channel
     const double e_min = ml["min_edges_per_channel"].get<double>();
     const double e_max = ml["max_edges_per_channel"].get<double>();
-    const double a_max = w > 0 ? w / (e_min * e_min) : 0;  // coarsest area that keeps e_min edges
+    const double a_max = w_one > 0 ? w_one / (e_min * e_min) : 0;  // coarsest area that keeps e_min edges
     // Levels finer than e_max edges across a channel are skipped: the fine level's iteration count does not
     // improve on a start better than that (docs/simulate-performance.md, "(s22)"), so they would only cost.
-    const double a_min = w / (e_max * e_max);
+    const double a_min = w_one / (e_max * e_max);
     if (fine_dof >= ml["min_dof"].get<Index>() && a_max > 0)
       for (double a = mo.max_area_mm2 * f;
            static_cast<int>(areas.size()) < ml["max_levels"].get<int>() && a <= a_max * (1 + 1e-9); a *= f)
         if (a >= a_min * (1 - 1e-9)) areas.push_back(a);
   }
-  const double w_one = auto_triangle_area(input.layout, 1);
   std::vector<LevelSummary> levels;
   std::optional<SimulateResult> prev;
   const int nlev = static_cast<int>(areas.size()) + 1;
@@ -442,8 +442,9 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     mk.max_area_mm2 = areas[k];
     sheet::SheetMesh cm = sheet::mesh_layout(input.layout, mk);
     const int l = nlev - 1 - static_cast<int>(k);
+    const double edges = edges_across(areas[k]);
     spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2, about {:.1f} edges across a channel)", l,
-                 nlev, cm.num_vertices(), areas[k], w_one > 0 ? std::sqrt(w_one / areas[k]) : 0.0);
+                 nlev, cm.num_vertices(), areas[k], edges);
     std::optional<WarmStart> w;
     if (prev) w = prolongate(*prev, cm);
     SimulateResult rc = solve_on_mesh(std::move(cm), input, cfg, progress, w ? &*w : nullptr,
@@ -451,7 +452,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     LevelSummary ls;
     ls.sim_dof = rc.sim_dof;
     ls.max_triangle_area_mm2 = areas[k];
-    ls.edges_per_channel = w_one > 0 ? std::sqrt(w_one / areas[k]) : 0.0;
+    ls.edges_per_channel = edges;
     ls.status = rc.report.status;
     ls.iterations = rc.report.iterations;
     ls.factorizations = rc.report.factorizations;
