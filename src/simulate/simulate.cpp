@@ -1,10 +1,15 @@
 #include "inflatable/simulate/simulate.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <exception>
 #include <limits>
 #include <optional>
 #include <random>
+#include <thread>
+
+#include <omp.h>
 
 #include <Eigen/Geometry>
 
@@ -206,10 +211,21 @@ struct WarmStart {
   MatX3 top, bottom;
 };
 
-// The equilibrium on one mesh: physics, start state, attraction, boundary conditions, Newton.
-SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, const Json& cfg,
-                             const SimulateProgress& progress, const WarmStart* warm, double grad_tol) {
-  SimulateResult res;
+// One mesh's model: everything of its equilibrium solve that does not depend on the start state (physics,
+// sheet, attraction, boundary conditions, the Newton solver and, after analyze(), its symbolic work).
+struct LevelModel {
+  SimulateResult res;  // mesh, physics, channel width, DoF, pins, fixed variables; the solve fills the rest
+  std::shared_ptr<sheet::InflatableSheet> sheet;
+  std::unique_ptr<InflationProblem> problem;
+  std::unique_ptr<solve::NewtonSolver> newton;
+  std::string mode;  // boundary mode
+  double t_setup = 0;
+};
+
+std::unique_ptr<LevelModel> build_level(sheet::SheetMesh mesh, const SimulateInput& input, const Json& cfg,
+                                        double grad_tol) {
+  auto lv = std::make_unique<LevelModel>();
+  SimulateResult& res = lv->res;
   res.mesh = std::move(mesh);
   Stopwatch ts;
   sheet::SheetPhysics ph;
@@ -227,12 +243,83 @@ SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, 
     if (cfg["physics"]["film_bending"].get<bool>()) ph.bending_stiffness += ph.film_bending_stiffness();
   }
   res.physics = ph;
-  auto sheet_ptr = std::make_shared<sheet::InflatableSheet>(res.mesh, ph);
-  sheet::InflatableSheet& sheet = *sheet_ptr;
+  lv->sheet = std::make_shared<sheet::InflatableSheet>(res.mesh, ph);
+  sheet::InflatableSheet& sheet = *lv->sheet;
   res.sim_dof = sheet.num_vars();
+
+  // Attraction.
+  const MatX2& V = res.mesh.V;
+  const double L = (V.colwise().maxCoeff() - V.colwise().minCoeff()).norm();
+  const double w_att = cfg["attraction"]["weight"].get<double>();
+  if (w_att > 0) {
+    if (!input.has_targets) throw_config("/attraction/weight: a positive weight needs attraction targets (--attraction-targets)");
+    // Nondimensional weight (ALGORITHMS.md 1.6): E_att = w k A_sheet / (A_wall l^2) * 1/2 sum A_v |x - t|^2
+    // with l the mean wall edge length, so that w = 1 balances the membrane at a deviation of about l.
+    std::vector<double> area(static_cast<std::size_t>(res.mesh.num_vertices()), 0.0);
+    double lsum = 0;
+    Index lcount = 0;
+    for (Index f = 0; f < res.mesh.num_faces(); ++f) {
+      const Vec2 a = V.row(res.mesh.F(f, 0)), b = V.row(res.mesh.F(f, 1)), c = V.row(res.mesh.F(f, 2));
+      const double A = 0.5 * std::abs((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
+      for (int k = 0; k < 3; ++k) area[res.mesh.F(f, k)] += A / 3;
+      if (sheet.is_wall_face(f)) {
+        lsum += (b - a).norm() + (c - b).norm() + (a - c).norm();
+        lcount += 3;
+      }
+    }
+    const double l = lcount ? lsum / lcount : L / 100;
+    const double wall_area = std::max(sheet.wall_rest_area(), 1e-300);
+    const double scale = w_att * ph.stiffness() * sheet.rest_area() / (wall_area * l * l);
+    std::vector<double> w(area.size(), 0.0);
+    for (std::size_t v = 0; v < area.size(); ++v)
+      if (res.mesh.fused[v]) w[v] = scale * area[v];
+    sheet.set_attraction(input.attraction_targets, w);
+  }
+
+  // Boundary conditions.
+  std::vector<int> loops = cfg["boundary"]["loops"].get<std::vector<int>>();
+  lv->mode = cfg["boundary"]["mode"].get<std::string>();
+  std::vector<Index> fixed = boundary_fixed_vars(sheet, lv->mode, loops, res.pinned_vertices);
+  if (lv->mode == "free" && sheet.has_attraction()) fixed.clear();  // attraction anchors the sheet itself
+  res.fixed_vars = static_cast<Index>(fixed.size());
+  lv->problem = std::make_unique<InflationProblem>(sheet, std::move(fixed));
+  solve::NewtonOptions no;
+  no.max_iterations = cfg["newton"]["max_iterations"].get<int>();
+  no.grad_tol = grad_tol;
+  no.beta = cfg["newton"]["beta"].get<double>();
+  no.shift_carry_min = cfg["newton"]["shift_carry_min"].get<double>();
+  no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
+  no.blas_threads = cfg["newton"]["blas_threads"].get<int>();
+  no.split_factorization = cfg["newton"]["split_factorization"].get<bool>();
+  {
+    const std::string pr = cfg["newton"]["projection"].get<std::string>();
+    no.adaptive_projection = pr == "adaptive";
+    if (pr == "always") {
+      no.adaptive_projection = true;
+      no.project_off_after = std::numeric_limits<int>::max();
+    }
+  }
+  {
+    const std::string o = cfg["newton"]["ordering"].get<std::string>();
+    no.ordering = o == "amd"      ? solve::CholmodSolver::Ordering::Amd
+                  : o == "nesdis" ? solve::CholmodSolver::Ordering::Nesdis
+                  : o == "auto"   ? solve::CholmodSolver::Ordering::Auto
+                                  : solve::CholmodSolver::Ordering::Metis;
+  }
+  lv->newton = std::make_unique<solve::NewtonSolver>(*lv->problem, no);
+  lv->t_setup = ts.seconds();
+  return lv;
+}
+
+// The equilibrium on one mesh from its start state (a coarser level's equilibrium, or the configured start).
+SimulateResult solve_level(LevelModel& lv, const SimulateInput& input, const Json& cfg,
+                           const SimulateProgress& progress, const WarmStart* warm) {
+  SimulateResult res = std::move(lv.res);
+  sheet::InflatableSheet& sheet = *lv.sheet;
+  InflationProblem& problem = *lv.problem;
+  Stopwatch ts;
   spdlog::info("sheet: {} vertices, {} triangles ({} wall), {} simulation DoF", res.mesh.num_vertices(),
                res.mesh.num_faces(), sheet.num_wall_faces(), res.sim_dof);
-
   // Start state: flat (or the given positions), both sheets separated by a small seeded perturbation.
   VecX x = input.has_initial ? sheet.state_from_positions(input.initial_positions) : sheet.flat_state();
   if (warm) {
@@ -274,77 +361,19 @@ SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, 
     if (!res.mesh.fused[v]) x[3 * sheet.node(1, v) + 2] += common - sep;
   }
 
-  // Attraction.
-  const double w_att = cfg["attraction"]["weight"].get<double>();
-  if (w_att > 0) {
-    if (!input.has_targets) throw_config("/attraction/weight: a positive weight needs attraction targets (--attraction-targets)");
-    // Nondimensional weight (ALGORITHMS.md 1.6): E_att = w k A_sheet / (A_wall l^2) * 1/2 sum A_v |x - t|^2
-    // with l the mean wall edge length, so that w = 1 balances the membrane at a deviation of about l.
-    std::vector<double> area(static_cast<std::size_t>(res.mesh.num_vertices()), 0.0);
-    double lsum = 0;
-    Index lcount = 0;
-    for (Index f = 0; f < res.mesh.num_faces(); ++f) {
-      const Vec2 a = V.row(res.mesh.F(f, 0)), b = V.row(res.mesh.F(f, 1)), c = V.row(res.mesh.F(f, 2));
-      const double A = 0.5 * std::abs((b - a).x() * (c - a).y() - (b - a).y() * (c - a).x());
-      for (int k = 0; k < 3; ++k) area[res.mesh.F(f, k)] += A / 3;
-      if (sheet.is_wall_face(f)) {
-        lsum += (b - a).norm() + (c - b).norm() + (a - c).norm();
-        lcount += 3;
-      }
-    }
-    const double l = lcount ? lsum / lcount : L / 100;
-    const double wall_area = std::max(sheet.wall_rest_area(), 1e-300);
-    const double scale = w_att * ph.stiffness() * sheet.rest_area() / (wall_area * l * l);
-    std::vector<double> w(area.size(), 0.0);
-    for (std::size_t v = 0; v < area.size(); ++v)
-      if (res.mesh.fused[v]) w[v] = scale * area[v];
-    sheet.set_attraction(input.attraction_targets, w);
-  }
-
-  // Boundary conditions.
-  std::vector<int> loops = cfg["boundary"]["loops"].get<std::vector<int>>();
-  const std::string mode = cfg["boundary"]["mode"].get<std::string>();
-  std::vector<Index> fixed = boundary_fixed_vars(sheet, mode, loops, res.pinned_vertices);
-  if (mode == "free" && sheet.has_attraction()) fixed.clear();  // attraction anchors the sheet itself
   RigidFrame frame;
-  const bool use_frame = mode == "free" && !fixed.empty();
+  const bool use_frame = lv.mode == "free" && res.fixed_vars > 0;
   if (use_frame) {
     const auto& pv = res.pinned_vertices;
     frame = pin_frame(x.segment<3>(3 * sheet.node(0, pv[0])), x.segment<3>(3 * sheet.node(0, pv[1])),
                       x.segment<3>(3 * sheet.node(0, pv[2])));
     apply_frame(sheet, x, frame, true);
   }
-  res.fixed_vars = static_cast<Index>(fixed.size());
-  InflationProblem problem(sheet, fixed);
-  solve::NewtonOptions no;
-  no.max_iterations = cfg["newton"]["max_iterations"].get<int>();
-  no.grad_tol = grad_tol;
-  no.beta = cfg["newton"]["beta"].get<double>();
-  no.shift_carry_min = cfg["newton"]["shift_carry_min"].get<double>();
-  no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
-  no.blas_threads = cfg["newton"]["blas_threads"].get<int>();
-  no.split_factorization = cfg["newton"]["split_factorization"].get<bool>();
-  {
-    const std::string pr = cfg["newton"]["projection"].get<std::string>();
-    no.adaptive_projection = pr == "adaptive";
-    if (pr == "always") {
-      no.adaptive_projection = true;
-      no.project_off_after = std::numeric_limits<int>::max();
-    }
-  }
-  {
-    const std::string o = cfg["newton"]["ordering"].get<std::string>();
-    no.ordering = o == "amd"      ? solve::CholmodSolver::Ordering::Amd
-                  : o == "nesdis" ? solve::CholmodSolver::Ordering::Nesdis
-                  : o == "auto"   ? solve::CholmodSolver::Ordering::Auto
-                                  : solve::CholmodSolver::Ordering::Metis;
-  }
-  solve::NewtonSolver newton(problem, no);
-  res.t_setup = ts.seconds();
+  res.t_setup = lv.t_setup + ts.seconds();
 
   Stopwatch tsol;
   VecX xs = problem.to_scaled(x);
-  res.report = newton.solve(xs, progress);
+  res.report = lv.newton->solve(xs, progress);
   res.length_scale_mm = problem.length_scale();
   res.t_solve = tsol.seconds();
   x = problem.from_scaled(xs);
@@ -352,7 +381,7 @@ SimulateResult solve_on_mesh(sheet::SheetMesh mesh, const SimulateInput& input, 
   res.terms = sheet.energy(x);
   res.volume_mm3 = sheet.volume(x);
   res.x = std::move(x);
-  res.sheet = std::move(sheet_ptr);
+  res.sheet = lv.sheet;
   return res;
 }
 
@@ -436,6 +465,50 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   std::vector<LevelSummary> levels;
   std::optional<SimulateResult> prev;
   const int nlev = static_cast<int>(areas.size()) + 1;
+  const double fine_tol = cfg["newton"]["grad_tol"].get<double>();
+
+  // The fine level's model and symbolic work (its sheet, METIS, CHOLMOD's analyses and the split plan: about
+  // 3.5 s at 400 000 DoF, nearly all of it serial) need only its mesh. With coarse levels to solve first they
+  // run on a thread of their own meanwhile, and the coarse levels take the other threads (one on two cores;
+  // their results have the same bits on any thread count) until that work is done.
+  const int threads = omp_get_max_threads();
+  const bool overlap = !areas.empty() && threads >= 2 && omp_get_num_procs() >= 2 && !omp_in_parallel();
+  std::unique_ptr<LevelModel> fine;
+  std::exception_ptr fine_error;
+  std::atomic<bool> fine_ready{false};
+  std::thread fine_thread;
+  struct Finish {  // joins the fine level's thread and restores the thread count on every way out
+    std::thread& t;
+    int threads;
+    bool overlap;
+    void operator()() {
+      if (t.joinable()) t.join();
+      if (overlap) omp_set_num_threads(threads);
+    }
+    ~Finish() { (*this)(); }
+  } finish{fine_thread, threads, overlap};
+  if (overlap) {
+    omp_set_num_threads(threads - 1);
+    fine_thread = std::thread([&, fine_mesh = std::move(mesh)]() mutable {
+      try {
+        omp_set_num_threads(1);
+        fine = build_level(std::move(fine_mesh), input, cfg, fine_tol);
+        fine->newton->analyze();
+      } catch (...) {
+        fine_error = std::current_exception();
+      }
+      fine_ready.store(true, std::memory_order_release);
+    });
+  }
+  bool all_threads = !overlap;
+  const SimulateProgress coarse_progress = [&](const solve::NewtonIteration& it) {
+    if (!all_threads && fine_ready.load(std::memory_order_acquire)) {
+      omp_set_num_threads(threads);  // the fine level's set-up is done: the coarse level takes every thread again
+      all_threads = true;
+    }
+    if (progress) progress(it);
+  };
+
   for (std::size_t k = areas.size(); k-- > 0;) {
     Stopwatch tl;
     sheet::MeshingOptions mk = mo;
@@ -447,8 +520,8 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
                  nlev, cm.num_vertices(), areas[k], edges);
     std::optional<WarmStart> w;
     if (prev) w = prolongate(*prev, cm);
-    SimulateResult rc = solve_on_mesh(std::move(cm), input, cfg, progress, w ? &*w : nullptr,
-                                      ml["coarse_grad_tol"].get<double>());
+    std::unique_ptr<LevelModel> lm = build_level(std::move(cm), input, cfg, ml["coarse_grad_tol"].get<double>());
+    SimulateResult rc = solve_level(*lm, input, cfg, coarse_progress, w ? &*w : nullptr);
     LevelSummary ls;
     ls.sim_dof = rc.sim_dof;
     ls.max_triangle_area_mm2 = areas[k];
@@ -468,17 +541,20 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     }
     prev = std::move(rc);
   }
+  finish();
+  if (fine_error) std::rethrow_exception(fine_error);
+  if (!fine) fine = build_level(std::move(mesh), input, cfg, fine_tol);
   std::optional<WarmStart> w;
   if (prev) {
-    w = prolongate(*prev, mesh);
+    w = prolongate(*prev, fine->res.mesh);
     prev.reset();
-    spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2)", nlev, nlev, mesh.num_vertices(),
+    spdlog::info("level {} of {}: {} vertices (largest triangle {:.4g} mm^2)", nlev, nlev, fine->res.mesh.num_vertices(),
                  mo.max_area_mm2);
   }
-  SimulateResult res = solve_on_mesh(std::move(mesh), input, cfg, progress, w ? &*w : nullptr,
-                                     cfg["newton"]["grad_tol"].get<double>());
+  SimulateResult res = solve_level(*fine, input, cfg, progress, w ? &*w : nullptr);
   res.t_mesh = t_mesh;
   res.levels = std::move(levels);
+  res.prepared_ahead = overlap;
   return res;
 }
 

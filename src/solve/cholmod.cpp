@@ -811,15 +811,21 @@ int CholmodSolver::threads() const {
   return impl_->flops >= kParallelFlops ? 0 : 1;
 }
 
+void CholmodSolver::prepare_factorization() {
+  Impl& m = *impl_;
+  if (!m.L && !m.split) throw_internal("CholmodSolver::prepare_factorization called before analyze");
+  if (prepermute_ && !m.permuted) {
+    m.factor_ok = false;
+    switch_to_permuted();
+  }
+}
+
 bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
   Impl& m = *impl_;
   if (!m.L && !m.split) throw_internal("CholmodSolver::factorize called before analyze");
   if (static_cast<Index>(values.size()) != m.nvalues)
     throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
-  if (prepermute_ && !m.permuted) {
-    m.factor_ok = false;
-    switch_to_permuted();
-  }
+  prepare_factorization();
   if (m.split) {
     m.factor_ok = m.factorize_split(values, shift, blas_threads_);
     return m.factor_ok;

@@ -79,15 +79,20 @@ void NewtonSolver::prepare() {
   prepared_ = true;
 }
 
+void NewtonSolver::analyze() {
+  Stopwatch t;
+  prepare();
+  cholmod_.prepare_factorization();
+  analyze_seconds_ += t.seconds();
+}
+
 NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
   NewtonReport rep;
   Stopwatch total;
   if (x.size() != problem_.num_vars()) throw_internal("Newton: initial guess has the wrong size");
-  if (!prepared_) {
-    Stopwatch t;
-    prepare();
-    rep.t_analyze = t.seconds();
-  }
+  if (!prepared_) analyze();
+  rep.t_analyze = analyze_seconds_;
+  analyze_seconds_ = 0;
   const Index nf = static_cast<Index>(free_.size());
   rep.free_vars = nf;
   rep.factor_nnz = cholmod_.factor_nnz();

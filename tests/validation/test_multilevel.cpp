@@ -125,14 +125,18 @@ TEST_CASE("simulate's mesh.wall_min_angle reaches the mesher", "[simulate][valid
 TEST_CASE("an inflation takes the same path to the same bits on one and on two threads", "[simulate][multilevel]") {
   // A coarse level and a fine level above kSplitMinDof (the split factorization runs its halves at the same
   // time on two threads, one after the other on one): energies, gradients, Hessians and factors have the same
-  // bits, so every line-search decision and the equilibrium do too.
+  // bits, so every line-search decision and the equilibrium do too. On two threads the fine level's set-up and
+  // symbolic analysis also run on a thread of their own while the coarse level solves on the other one, which
+  // gets both threads back afterwards (run_simulate).
   simulate::SimulateInput in;
   in.layout = testing::channel_layout(3, 4.0, 2.0, 30.0, 1.0);
   const Json user = Json::parse(R"({"mesh": {"auto_edges_per_channel": 8}, "multilevel": {"min_dof": 0}})");
   const Json cfg = resolve_config(simulate::default_config(), user, simulate::config_rules(), "test");
   auto run = [&](int threads) {
     testing::ThreadCount tc(threads);
-    return simulate::run_simulate(in, cfg);
+    simulate::SimulateResult r = simulate::run_simulate(in, cfg);
+    CHECK(omp_get_max_threads() == threads);  // the caller's thread count is restored
+    return r;
   };
   if (omp_get_num_procs() < 2 || omp_get_max_threads() < 2) WARN("one core or thread: both runs take the same path");
   const simulate::SimulateResult one = run(1), two = run(2);
@@ -148,6 +152,9 @@ TEST_CASE("an inflation takes the same path to the same bits on one and on two t
   CHECK(one.report.iterations == two.report.iterations);
   CHECK(one.report.factorizations == two.report.factorizations);
   CHECK(one.report.energy == two.report.energy);
+  CHECK(two.report.t_analyze > 0);  // the analysis done ahead is reported by the fine solve
+  CHECK_FALSE(one.prepared_ahead);
+  if (omp_get_num_procs() >= 2) CHECK(two.prepared_ahead);
   REQUIRE(one.x.size() == two.x.size());
   CHECK((one.x - two.x).cwiseAbs().maxCoeff() == 0.0);
 }

@@ -39,6 +39,7 @@ struct SimulateResult {
   double channel_width_mm = 0;   // typical channel width (channel_width_estimate)
   double length_scale_mm = 1;    // L of the nondimensional Newton variables (x / L): flat sheet's diagonal
   std::vector<LevelSummary> levels;  // coarse levels solved before this one, coarsest first (may be empty)
+  bool prepared_ahead = false;  // set-up and symbolic analysis ran on their own thread during the coarse levels
 };
 
 // How the stage gets its sheet.

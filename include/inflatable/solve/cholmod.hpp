@@ -43,6 +43,11 @@ class CholmodSolver {
   // Results are the same to the last bit. Worth it from about three factorizations on one pattern (a Newton
   // solve); a one-off factorization with many solves (the stripe pattern) turns it off.
   void set_prepermute(bool on) { prepermute_ = on; }
+  // Does now the pattern-only work that the first factorize() after analyze() would do (the pre-permuted
+  // pattern and its analysis, the split plan and its halves' analyses), so that it can run ahead of the
+  // values, e.g. on another thread while the caller computes something else. Nothing if already done or
+  // with pre-permuting off.
+  void prepare_factorization();
   int threads() const;  // the thread request of the next call (0 = the OpenMP threads, at most one per core)
   // Split factorization (default on; pre-permuted path only, unless set_blas_threads(1)): the elimination
   // tree of the ordered matrix is cut below its top separator chain into two halves of about equal work,

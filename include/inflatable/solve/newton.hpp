@@ -135,6 +135,12 @@ class NewtonSolver {
   // Minimize starting from x (full length); x is overwritten with the final iterate. Fixed variables
   // keep the values they have in x. Reuses the symbolic analysis across calls.
   NewtonReport solve(VecX& x, const NewtonCallback& on_iteration = {});
+  // The symbolic work on the problem's pattern and fixed variables (the reduced pattern, CHOLMOD's
+  // analysis and CholmodSolver::prepare_factorization), which the first solve() does otherwise; its time
+  // is reported as t_analyze by the next solve(). It needs only the problem's pattern, so it may run on
+  // another thread than solve() (e.g. while a coarser level solves), but not at the same time as any
+  // other use of this solver or its problem.
+  void analyze();
   // y = H^{-1} b with the factorization at the last returned iterate (possibly shifted: see
   // last_shift(); after a non-converged exit possibly of the projected fallback); b and y are full length,
   // fixed entries of y are 0.
@@ -155,6 +161,7 @@ class NewtonSolver {
   CholmodSolver cholmod_;
   double beta_;
   double last_shift_ = 0;
+  double analyze_seconds_ = 0;  // time of analyze() not yet reported by a solve()
   bool prepared_ = false;
 };
 
