@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <dlfcn.h>
+#include <sys/mman.h>
 
 #include <algorithm>
 #include <array>
@@ -200,6 +201,24 @@ void configure(cholmod_common& c) {
   c.nrelax[0] = 8;
   c.nrelax[1] = 32;
   c.nrelax[2] = 96;
+}
+
+// The numeric part of a symbolic supernodal factor, allocated now rather than by its first factorization, with
+// transparent huge pages asked for (madvise) where the kernel leaves that to the program. CHOLMOD allocates L->x
+// untouched and zeroes each supernode as its first factorization reaches it, so every 4 KiB page of the factor
+// faults then; on this virtual machine a fault costs about 8 us, and 460 MB of a 400 000-DoF factor about 1 s.
+void allocate_numeric(cholmod_factor* L, cholmod_common& c) {
+  if (L->xtype != CHOLMOD_PATTERN) return;
+  if (!cholmod_l_change_factor(CHOLMOD_REAL, /*to_ll*/ 1, /*to_super*/ 1, /*to_packed*/ 1, /*to_monotonic*/ 1, L, &c) ||
+      L->xtype != CHOLMOD_REAL)
+    throw_internal("CHOLMOD: cannot allocate a factor of " + std::to_string(L->xsize) + " entries (status " +
+                   std::to_string(c.status) + ")");
+#ifdef MADV_HUGEPAGE
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  const auto begin = reinterpret_cast<std::uintptr_t>(L->x);
+  const std::uintptr_t lo = (begin + kHuge - 1) & ~(kHuge - 1), hi = (begin + L->xsize * sizeof(double)) & ~(kHuge - 1);
+  if (hi > lo + 4 * kHuge) (void)madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);  // a hint: failure is harmless
+#endif
 }
 
 // One entry of a lower triangle: row >= col, and k, the index of its value in the caller's pattern.
@@ -817,6 +836,10 @@ void CholmodSolver::prepare_factorization() {
   if (prepermute_ && !m.permuted) {
     m.factor_ok = false;
     switch_to_permuted();
+    if (m.split)
+      for (auto& hf : m.half) allocate_numeric(hf.L, hf.c);
+    else
+      allocate_numeric(m.L, m.c);
   }
 }
 

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "inflatable/core/parallel.hpp"
 #include "inflatable/solve/cholmod.hpp"
@@ -222,6 +223,26 @@ TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and 
     CHECK(one.split_active());
     CHECK(one.split_separator() == split.split_separator());
     CHECK((x_one - x_ref).cwiseAbs().maxCoeff() == 0.0);
+  }
+
+  // The pattern-only work (the split plan, the halves' analyses, the factor's allocation) done ahead on another
+  // thread, as simulate does for the fine level while the coarse levels solve: the same bits.
+  {
+    CholmodSolver ahead;
+    CHECK_THROWS(ahead.prepare_factorization());  // before analyze
+    std::thread worker([&] {
+      omp_set_num_threads(1);
+      ahead.analyze(pat);
+      ahead.prepare_factorization();
+      ahead.prepare_factorization();  // once only
+    });
+    worker.join();
+    CHECK(ahead.split_active());
+    REQUIRE(ahead.factorize(val, 0.25));
+    VecX x_ahead;
+    ahead.solve(b, x_ahead);
+    CHECK(ahead.split_separator() == split.split_separator());
+    CHECK((x_ahead - x_ref).cwiseAbs().maxCoeff() == 0.0);
   }
 }
 
