@@ -9,6 +9,8 @@
 
 #include <cerrno>
 #include <climits>
+#include <cstdint>
+#include <cstdlib>
 #include <cstring>
 
 // LLVM's libomp 14 registers itself at start-up in a POSIX shared-memory object named
@@ -72,6 +74,30 @@ std::string openmp_runtime() {
 void keep_freed_memory() {
   if (mallopt(M_MMAP_THRESHOLD, INT_MAX) == 0 && mallopt(M_MMAP_THRESHOLD, 32 << 20) == 0) return;
   mallopt(M_TRIM_THRESHOLD, INT_MAX);
+}
+
+// Measured on this machine (460 MB, fresh mapping): touching every 4 KiB page 0.96-1.00 s; on huge pages
+// 0.03-0.06 s, or about 0.7 s when the kernel first has to assemble them; MADV_POPULATE_WRITE on 4 KiB pages 0.6 s
+// in all. At 402 213 DoF the factor alone on huge pages took a run's page faults from 318 000 to 168 000.
+void advise_huge_pages(const void* p, std::size_t bytes) {
+#ifdef MADV_HUGEPAGE
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  const auto begin = reinterpret_cast<std::uintptr_t>(p);
+  const std::uintptr_t lo = (begin + kHuge - 1) & ~(kHuge - 1), hi = (begin + bytes) & ~(kHuge - 1);
+  if (p != nullptr && hi >= lo + kHugeBlockMin) (void)madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);
+#else
+  (void)p;
+  (void)bytes;
+#endif
+}
+
+// The block is not aligned to 2 MiB: aligned blocks (aligned_alloc) kept glibc from reusing freed ones, and at
+// 402 213 DoF a run's peak memory rose from 1.23 to 1.74 GB (1.64 GB and 441 000 page faults without the advice,
+// against 323 000 with neither). Its 2 MiB-aligned interior is advised; the at most 4 MiB at its ends are not.
+void* allocate_large(std::size_t bytes) {
+  void* p = std::malloc(bytes);
+  if (bytes >= kHugeBlockMin) advise_huge_pages(p, bytes);
+  return p;
 }
 
 }  // namespace inflatable

@@ -6,7 +6,6 @@
 
 #include <Eigen/Core>
 #include <dlfcn.h>
-#include <sys/mman.h>
 
 #include <algorithm>
 #include <array>
@@ -19,6 +18,7 @@
 #include <limits>
 
 #include "inflatable/core/error.hpp"
+#include "inflatable/core/parallel.hpp"
 
 // BLAS / LAPACK, declared as CHOLMOD calls them: without the hidden lengths of the character arguments (all
 // single letters, and ignored by OpenBLAS).
@@ -204,21 +204,28 @@ void configure(cholmod_common& c) {
 }
 
 // The numeric part of a symbolic supernodal factor, allocated now rather than by its first factorization, with
-// transparent huge pages asked for (madvise) where the kernel leaves that to the program. CHOLMOD allocates L->x
-// untouched and zeroes each supernode as its first factorization reaches it, so every 4 KiB page of the factor
-// faults then; on this virtual machine a fault costs about 8 us, and 460 MB of a 400 000-DoF factor about 1 s.
+// transparent huge pages asked for (advise_huge_pages). CHOLMOD allocates L->x untouched and zeroes each
+// supernode as its first factorization reaches it, so every 4 KiB page of the factor faulted then; on this
+// virtual machine a fault costs about 8 us, and the 460 MB of a 400 000-DoF factor about 1 s.
 void allocate_numeric(cholmod_factor* L, cholmod_common& c) {
   if (L->xtype != CHOLMOD_PATTERN) return;
   if (!cholmod_l_change_factor(CHOLMOD_REAL, /*to_ll*/ 1, /*to_super*/ 1, /*to_packed*/ 1, /*to_monotonic*/ 1, L, &c) ||
       L->xtype != CHOLMOD_REAL)
     throw_internal("CHOLMOD: cannot allocate a factor of " + std::to_string(L->xsize) + " entries (status " +
                    std::to_string(c.status) + ")");
-#ifdef MADV_HUGEPAGE
-  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
-  const auto begin = reinterpret_cast<std::uintptr_t>(L->x);
-  const std::uintptr_t lo = (begin + kHuge - 1) & ~(kHuge - 1), hi = (begin + L->xsize * sizeof(double)) & ~(kHuge - 1);
-  if (hi > lo + 4 * kHuge) (void)madvise(reinterpret_cast<void*>(lo), hi - lo, MADV_HUGEPAGE);  // a hint: failure is harmless
-#endif
+  advise_huge_pages(L->x, L->xsize * sizeof(double));
+}
+
+// CHOLMOD's blocks of kHugeBlockMin bytes or more (the factor, its analysis's copies of the pattern, the
+// split's halves) come 2 MiB-aligned and on huge pages where the kernel has them (allocate_large); the rest
+// from malloc. Set once, before the first CHOLMOD call (SuiteSparse_config is global).
+void* cholmod_malloc(size_t bytes) { return allocate_large(bytes); }
+void use_large_block_allocator() {
+  static const bool installed = [] {
+    SuiteSparse_config.malloc_func = &cholmod_malloc;
+    return true;
+  }();
+  (void)installed;
 }
 
 // One entry of a lower triangle: row >= col, and k, the index of its value in the caller's pattern.
@@ -250,7 +257,9 @@ cholmod_sparse* lower_from_entries(const std::vector<LowerEntry>& e, size_t m, s
     row_start[r + 1] += row_start[r];
     bp[r + 1] += bp[r];
   }
-  std::vector<size_t> by_row(e.size());
+  std::vector<size_t> by_row;
+  reserve_huge(by_row, e.size());
+  by_row.resize(e.size());
   for (size_t q = 0; q < e.size(); ++q) by_row[static_cast<size_t>(row_start[static_cast<size_t>(e[q].row)]++)] = q;
   std::vector<SuiteSparse_long> next(bp, bp + m);
   for (const size_t q : by_row) {
@@ -421,6 +430,7 @@ struct CholmodSolver::Impl {
   }
 
   explicit Impl(Ordering o) : ordering(o) {
+    use_large_block_allocator();
     cholmod_l_start(&c);
     configure(c);
     switch (ordering) {
@@ -516,7 +526,9 @@ void CholmodSolver::switch_to_permuted() {
   bool split = false;
   if (split_ && blas_threads_ != 1 && m.n >= kSplitMinDof) {
     // The upper triangle of P A P^T by columns (rows only), for the elimination tree.
-    std::vector<SuiteSparse_long> ptr(n + 1, 0), idx(nnz);
+    std::vector<SuiteSparse_long> ptr(n + 1, 0), idx;
+    reserve_huge(idx, nnz);
+    idx.resize(nnz);
     for (size_t j = 0; j < n; ++j)
       for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k)
         ++ptr[static_cast<size_t>(std::max(inv[static_cast<size_t>(ri[k])], inv[j])) + 1];
@@ -541,12 +553,13 @@ void CholmodSolver::switch_to_permuted() {
   cholmod_sparse* B = nullptr;
   {
     std::vector<LowerEntry> e;
-    e.reserve(nnz);
+    reserve_huge(e, nnz);
     for (size_t j = 0; j < n; ++j)
       for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
         const SuiteSparse_long a = inv[static_cast<size_t>(ri[k])], b = inv[j];
         e.push_back({std::max(a, b), std::min(a, b), static_cast<Index>(k)});
       }
+    reserve_huge(m.to_permuted, nnz);
     m.to_permuted.assign(nnz, 0);
     B = lower_from_entries(e, n, m.to_permuted, m.c);
   }
@@ -604,7 +617,7 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
       if (in_half(inv[j]))
         for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) count += in_half(inv[static_cast<size_t>(ri[k])]);
     std::vector<LowerEntry> e;
-    e.reserve(count);
+    reserve_huge(e, count);
     const auto own = static_cast<SuiteSparse_long>(hf.cols.size());
     for (size_t j = 0; j < nn; ++j)
       for (SuiteSparse_long k = cp[j]; k < cp[j + 1]; ++k) {
@@ -627,6 +640,7 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
     hf.c.nmethods = 1;
     hf.c.method[0].ordering = CHOLMOD_NATURAL;
     hf.c.postorder = 0;
+    reserve_huge(hf.slot, nnz);
     hf.slot.assign(nnz, -1);
     if (e.size() != count) throw_internal("CHOLMOD split: entry count mismatch");
     hf.A = lower_from_entries(e, static_cast<size_t>(own + ns), hf.slot, hf.c);

@@ -6,6 +6,7 @@
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/log.hpp"
+#include "inflatable/core/parallel.hpp"
 
 namespace inflatable::solve {
 
@@ -55,8 +56,9 @@ void NewtonSolver::prepare() {
   reduced_.col_ptr.assign(static_cast<std::size_t>(nf + 1), 0);
   reduced_.row_idx.clear();
   value_map_.clear();
-  reduced_.row_idx.reserve(static_cast<std::size_t>(full.nnz()));
-  value_map_.reserve(static_cast<std::size_t>(full.nnz()));
+  // The four arrays of the pattern's length (4 x 72 MB at 400 000 DoF) on huge pages where the kernel has them.
+  reserve_huge(reduced_.row_idx, static_cast<std::size_t>(full.nnz()));
+  reserve_huge(value_map_, static_cast<std::size_t>(full.nnz()));
   // Columns of the reduced matrix, in order of the free variables (monotone map keeps rows sorted).
   for (Index jf = 0; jf < nf; ++jf) {
     const Index j = free_[jf];
@@ -73,7 +75,9 @@ void NewtonSolver::prepare() {
     diag_pos_[jf] = reduced_.find(jf, jf);
     if (diag_pos_[jf] < 0) throw_internal("Newton: Hessian pattern lacks a diagonal entry");
   }
+  reserve_huge(full_values_, static_cast<std::size_t>(full.nnz()));
   full_values_.assign(static_cast<std::size_t>(full.nnz()), 0.0);
+  reserve_huge(reduced_values_, static_cast<std::size_t>(reduced_.nnz()));
   reduced_values_.assign(static_cast<std::size_t>(reduced_.nnz()), 0.0);
   cholmod_.analyze(reduced_);
   prepared_ = true;

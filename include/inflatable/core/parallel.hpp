@@ -3,6 +3,7 @@
 #pragma once
 #include <algorithm>
 #include <atomic>
+#include <cstddef>
 #include <exception>
 #include <mutex>
 #include <string>
@@ -22,6 +23,20 @@ std::string openmp_runtime();
 // Makes freed memory stay in the main heap for reuse instead of going back to the system (glibc's mmap and
 // trim thresholds raised to 2 GiB). Call once at start-up. See the definition for why.
 void keep_freed_memory();
+// Large blocks on transparent huge pages. On this virtual machine a 4 KiB page fault costs about 8 us, so the
+// first touch of a 460 MB factor took about 1 s; on 2 MiB pages, where the kernel has them, far less (see the
+// definitions). advise_huge_pages asks for them (madvise, a hint; the kernel's THP mode `madvise` leaves it to
+// the program) on the 2 MiB-aligned interior of [p, p + bytes) when that spans at least kHugeBlockMin bytes;
+// memory already touched stays on what it has. allocate_large is malloc with that advice for its block.
+constexpr std::size_t kHugeBlockMin = std::size_t{8} << 20;
+void advise_huge_pages(const void* p, std::size_t bytes);
+void* allocate_large(std::size_t bytes);
+// Reserves capacity for n elements of v and advises its pages before the caller fills them.
+template <class T>
+void reserve_huge(std::vector<T>& v, std::size_t n) {
+  v.reserve(n);
+  advise_huge_pages(v.data(), v.capacity() * sizeof(T));
+}
 
 template <class Body>
 void parallel_for(Index n, Body&& body) {
