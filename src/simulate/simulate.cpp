@@ -488,7 +488,8 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     ~Finish() { (*this)(); }
   } finish{fine_thread, threads, overlap};
   if (overlap) {
-    omp_set_num_threads(threads - 1);
+    // One core for the set-up thread, the others (at most the caller's threads) for the coarse levels.
+    omp_set_num_threads(std::max(1, std::min(threads, omp_get_num_procs()) - 1));
     fine_thread = std::thread([&, fine_mesh = std::move(mesh)]() mutable {
       try {
         omp_set_num_threads(1);
