@@ -263,7 +263,8 @@ int run(const SimulateArgs& a) {
                     {"seconds", l.t_total}});
       t_levels += l.t_total;
     }
-    j["multilevel"] = {{"coarse_levels", lv}, {"coarse_seconds", t_levels}, {"fine_prepared_ahead", r.prepared_ahead}};
+    j["multilevel"] = {{"coarse_levels", lv}, {"coarse_seconds", t_levels}, {"fine_prepared_ahead", r.prepared_ahead},
+                       {"fine_prepare_seconds", r.t_prepared_ahead}, {"fine_prepare_wait_seconds", r.t_prepare_wait}};
   }
   j["energy_terms_nmm"] = {{"membrane", r.terms.membrane},
                            {"pressure", r.terms.pressure},

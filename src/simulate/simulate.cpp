@@ -476,6 +476,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   std::unique_ptr<LevelModel> fine;
   std::exception_ptr fine_error;
   std::atomic<bool> fine_ready{false};
+  double t_ahead = 0;  // seconds of the set-up thread
   std::thread fine_thread;
   struct Finish {  // joins the fine level's thread and restores the thread count on every way out
     std::thread& t;
@@ -491,6 +492,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     // One core for the set-up thread, the others (at most the caller's threads) for the coarse levels.
     omp_set_num_threads(std::max(1, std::min(threads, omp_get_num_procs()) - 1));
     fine_thread = std::thread([&, fine_mesh = std::move(mesh)]() mutable {
+      Stopwatch ta;
       try {
         omp_set_num_threads(1);
         fine = build_level(std::move(fine_mesh), input, cfg, fine_tol);
@@ -498,6 +500,7 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
       } catch (...) {
         fine_error = std::current_exception();
       }
+      t_ahead = ta.seconds();
       fine_ready.store(true, std::memory_order_release);
     });
   }
@@ -542,8 +545,13 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
     }
     prev = std::move(rc);
   }
+  Stopwatch twait;
   finish();
+  const double t_wait = twait.seconds();
   if (fine_error) std::rethrow_exception(fine_error);
+  if (overlap)
+    spdlog::info("level {} of {}: set up and analysed during the coarse levels in {:.2f} s (then waited for: {:.2f} s)",
+                 nlev, nlev, t_ahead, t_wait);
   if (!fine) fine = build_level(std::move(mesh), input, cfg, fine_tol);
   std::optional<WarmStart> w;
   if (prev) {
@@ -556,6 +564,8 @@ SimulateResult run_simulate(const SimulateInput& input, const Json& cfg, const S
   res.t_mesh = t_mesh;
   res.levels = std::move(levels);
   res.prepared_ahead = overlap;
+  res.t_prepared_ahead = overlap ? t_ahead : 0.0;
+  res.t_prepare_wait = overlap ? t_wait : 0.0;
   return res;
 }
 

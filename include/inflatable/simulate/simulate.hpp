@@ -40,6 +40,7 @@ struct SimulateResult {
   double length_scale_mm = 1;    // L of the nondimensional Newton variables (x / L): flat sheet's diagonal
   std::vector<LevelSummary> levels;  // coarse levels solved before this one, coarsest first (may be empty)
   bool prepared_ahead = false;  // set-up and symbolic analysis ran on their own thread during the coarse levels
+  double t_prepared_ahead = 0, t_prepare_wait = 0;  // seconds of that thread, and spent waiting for it afterwards
 };
 
 // How the stage gets its sheet.
