@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <cstring>
 #include <limits>
+#include <mutex>
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/parallel.hpp"
@@ -505,7 +506,17 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   for (Index j = 0; j <= p.n; ++j) cp[j] = static_cast<SuiteSparse_long>(p.col_ptr[j]);
   for (Index k = 0; k < p.nnz(); ++k) ri[k] = static_cast<SuiteSparse_long>(p.row_idx[k]);
   std::memset(m.A->x, 0, sizeof(double) * static_cast<size_t>(p.nnz()));
-  m.L = m.analyze(blas_threads_);
+  {
+    // METIS (behind CHOLMOD's METIS and NESDIS orderings, and tried by Auto) draws from one random-number
+    // generator for the whole process (GKlib's, seeded at the start of each ordering call), so two orderings
+    // computed at the same time on two threads (simulate's fine level is analysed while a coarse level is)
+    // disturb each other's sequence: the orderings, and so the factors' round-off, then depended on the timing
+    // (test_multilevel.cpp's one-against-two-threads test failed in 7 of 15 runs). One ordering at a time.
+    static std::mutex ordering_mutex;
+    std::unique_lock<std::mutex> lock(ordering_mutex, std::defer_lock);
+    if (m.ordering != Ordering::Amd) lock.lock();
+    m.L = m.analyze(blas_threads_);
+  }
   if (!m.L || m.c.status < CHOLMOD_OK)
     throw_internal("CHOLMOD: symbolic analysis failed (status " + std::to_string(m.c.status) + ")");
   m.flops = m.c.fl;

@@ -246,6 +246,49 @@ TEST_CASE("CHOLMOD's split factorization gives the whole factor's solutions and 
   }
 }
 
+TEST_CASE("CHOLMOD orders two matrices at the same time on two threads as it does one after the other", "[solve][unit]") {
+  // METIS draws from one process-wide random-number generator; CholmodSolver::analyze computes one ordering at a
+  // time (simulate analyses its fine level while a coarse level is analysed), so the orderings, split separators
+  // and solutions do not depend on the timing.
+  SparsityPattern pa, pb;
+  std::vector<double> va, vb;
+  weighted_grid(120, 1e-2, pa, va);
+  weighted_grid(90, 1e-2, pb, vb);
+  const VecX ba = scrambled_rhs(pa.n), bb = scrambled_rhs(pb.n);
+  auto solve_one = [](const SparsityPattern& p, const std::vector<double>& v, const VecX& b, VecX& x, Index& ns) {
+    omp_set_num_threads(1);
+    CholmodSolver s;
+    s.analyze(p);
+    if (!s.factorize(v, 0.0)) return false;
+    s.solve(b, x);
+    ns = s.split_separator();
+    return true;
+  };
+  VecX xa_ref, xb_ref;
+  Index nsa_ref = 0, nsb_ref = 0;
+  {
+    testing::ThreadCount threads(1);
+    REQUIRE(solve_one(pa, va, ba, xa_ref, nsa_ref));
+    REQUIRE(solve_one(pb, vb, bb, xb_ref, nsb_ref));
+  }
+  for (int round = 0; round < 6; ++round) {
+    INFO("round " << round);
+    VecX xa, xb;
+    Index nsa = 0, nsb = 0;
+    bool oka = false, okb = false;
+    std::thread ta([&] { oka = solve_one(pa, va, ba, xa, nsa); });
+    std::thread tb([&] { okb = solve_one(pb, vb, bb, xb, nsb); });
+    ta.join();
+    tb.join();
+    REQUIRE(oka);
+    REQUIRE(okb);
+    CHECK(nsa == nsa_ref);
+    CHECK(nsb == nsb_ref);
+    CHECK((xa - xa_ref).cwiseAbs().maxCoeff() == 0.0);
+    CHECK((xb - xb_ref).cwiseAbs().maxCoeff() == 0.0);
+  }
+}
+
 TEST_CASE("CHOLMOD's split factorization handles a matrix of independent blocks", "[solve][unit]") {
   // Two uncoupled grids (block diagonal): the elimination forest has two roots.
   SparsityPattern one, pat;
