@@ -148,9 +148,9 @@ int run(const SimulateArgs& a) {
 
   // --- solve --------------------------------------------------------------------------------------------
   auto progress = [&](const solve::NewtonIteration& it) {
-    spdlog::info("newton {:4d}  energy {: .10e}  |g| {:.3e}  tau {:.1e}  step {:.3e}{}{}", it.iteration, it.energy,
+    spdlog::info("newton {:4d}  energy {: .10e}  |g| {:.3e}  tau {:.1e}  step {:.3e}{}{}{}", it.iteration, it.energy,
                  it.grad_norm, it.tau, it.step_length, it.projected_fallback ? "  (projected fallback)" : "",
-                 it.gradient_descent ? "  (gradient descent)" : "");
+                 it.gradient_descent ? "  (gradient descent)" : "", it.krylov ? "  (krylov)" : "");
   };
   simulate::SimulateResult r = simulate::run_simulate(in, cfg, progress);
   const bool converged = r.report.status == solve::NewtonStatus::Converged;
@@ -232,6 +232,8 @@ int run(const SimulateArgs& a) {
                  {"projected_fallback_iterations", r.report.fallback_iterations},
                  {"stall_shifted_iterations", r.report.stall_shifted_iterations},
                  {"factorizations", r.report.factorizations},
+                 {"krylov_steps", r.report.krylov_steps},
+                 {"krylov_iterations", r.report.krylov_iterations},
                  {"backtracks", r.report.backtracks},
                  {"gradient_descent_steps", r.report.gd_steps},
                  {"last_tau", r.report.last_tau},
@@ -239,7 +241,7 @@ int run(const SimulateArgs& a) {
                  {"factor_split_separator", r.report.split_separator}};
   {
     Json h = {{"energy", Json::array()}, {"grad_norm", Json::array()}, {"tau", Json::array()}, {"alpha", Json::array()},
-              {"step_max_mm", Json::array()}, {"projected_fallback", Json::array()}};
+              {"step_max_mm", Json::array()}, {"projected_fallback", Json::array()}, {"krylov", Json::array()}};
     for (const auto& it : r.report.history) {
       h["step_max_mm"].push_back(it.step_max * r.length_scale_mm);
       h["energy"].push_back(it.energy);
@@ -247,6 +249,7 @@ int run(const SimulateArgs& a) {
       h["tau"].push_back(it.tau);
       h["alpha"].push_back(it.alpha);
       h["projected_fallback"].push_back(it.projected_fallback);
+      h["krylov"].push_back(it.krylov);
     }
     j["newton"]["history"] = h;
   }
@@ -292,6 +295,7 @@ int run(const SimulateArgs& a) {
                     {"newton_symbolic_analysis", r.report.t_analyze},
                     {"newton_factorization", r.report.t_factorize},
                     {"newton_back_substitution", r.report.t_solve},
+                    {"newton_krylov", r.report.t_krylov},
                     {"total", total.seconds()}};
   j["config"] = cfg;
   j["inputs"] = {{"layout", a.layout},       {"config", a.config},        {"fused_points", a.fused_points},

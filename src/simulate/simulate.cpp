@@ -48,7 +48,7 @@ const Json& default_config() {
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
     "multilevel": { "max_levels": 3, "min_dof": 30000, "min_edges_per_channel": 3.0, "max_edges_per_channel": 10.0, "area_factor": 4.0, "coarse_grad_tol": 1e-6 },
-    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "shift_carry_min": 1e-6, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive", "blas_threads": 0, "split_factorization": true }
+    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "shift_carry_min": 1e-6, "krylov_max_iterations": 8, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive", "blas_threads": 0, "split_factorization": true }
   })");
   return d;
 }
@@ -87,6 +87,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/grad_tol", T::Number, 0, 1, true, {}, "convergence tolerance on the nondimensional gradient norm"},
       {"/newton/beta", T::Number, 0, 1, true, {}, "initial relative Hessian shift"},
       {"/newton/shift_carry_min", T::Number, 0, 1, false, {}, "in the projected phase, after a shifted iteration the next shift search starts at half that shift while it lies between this and 1e-3 (relative); 0 = always unshifted first"},
+      {"/newton/krylov_max_iterations", T::Integer, 0, 1000, false, {}, "near the end of a solve, directions by conjugate gradients preconditioned with the previous factorization, at most this many iterations (0 = every iteration factorizes)"},
       {"/newton/projection", T::String, 0, 0, false, {"adaptive", "always", "off"}, "per-element PSD projection of the membrane and bending Hessians: adaptive = projected until 15 positive-definite iterations in a row, then exact (back on after 5 indefinite ones)"},
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS (and of a split factorization's dense part), at most one per core; 0 = automatic (the OpenMP threads, see --threads, when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1; a split factorization's dense part always on the OpenMP threads)"},
@@ -291,6 +292,7 @@ std::unique_ptr<LevelModel> build_level(sheet::SheetMesh mesh, const SimulateInp
   no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
   no.blas_threads = cfg["newton"]["blas_threads"].get<int>();
   no.split_factorization = cfg["newton"]["split_factorization"].get<bool>();
+  no.krylov_max_iterations = cfg["newton"]["krylov_max_iterations"].get<int>();
   {
     const std::string pr = cfg["newton"]["projection"].get<std::string>();
     no.adaptive_projection = pr == "adaptive";

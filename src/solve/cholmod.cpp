@@ -939,6 +939,7 @@ double CholmodSolver::factor_nnz() const {
   return m.c.lnz;
 }
 
+double CholmodSolver::flops() const { return impl_->flops; }
 bool CholmodSolver::split_active() const { return impl_->split; }
 Index CholmodSolver::split_separator() const { return impl_->ns; }
 

@@ -122,6 +122,59 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     return rep;
   }
   std::vector<double> iterate_energy;
+  // Krylov steps (NewtonOptions::krylov_max_iterations): whether the kept factorization is of an exact, unshifted
+  // Hessian, and the last step.
+  bool factor_exact = false;
+  double prev_gnorm = 0, prev_alpha = 0;
+  // y = H x with the reduced Hessian (upper triangle by columns), serial: the same bits on any thread count.
+  auto hessian_times = [&](const VecX& xv, VecX& y) {
+    y.setZero(nf);
+    const Index* cp = reduced_.col_ptr.data();
+    const Index* ri = reduced_.row_idx.data();
+    const double* v = reduced_values_.data();
+    for (Index j = 0; j < nf; ++j) {
+      const double xj = xv[j];
+      double acc = 0;
+      for (Index k = cp[j]; k < cp[j + 1]; ++k) {
+        const Index i = ri[k];
+        y[i] += v[k] * xj;
+        if (i != j) acc += v[k] * xv[i];
+      }
+      y[j] += acc;
+    }
+  };
+  // Preconditioned CG for H dir = -gf from dir = 0 with the kept factorization; true when the residual reached
+  // krylov_rtol |gf| within `budget` iterations with positive curvature throughout.
+  auto krylov_direction = [&](const VecX& gfree, int budget, VecX& dir) {
+    Stopwatch tk;
+    const VecX b = -gfree;
+    VecX r = b, z, p, Ap;
+    dir.setZero(nf);
+    cholmod_.solve(r, z);
+    p = z;
+    double rz = r.dot(z);
+    const double stop = options_.krylov_rtol * b.norm();
+    bool done = false;
+    for (int k = 0; k < budget && !done; ++k) {
+      hessian_times(p, Ap);
+      const double pap = p.dot(Ap);
+      if (!(pap > 0) || !(rz > 0)) break;
+      const double a = rz / pap;
+      dir += a * p;
+      r -= a * Ap;
+      ++rep.krylov_iterations;
+      if (r.norm() <= stop) {
+        done = true;
+        break;
+      }
+      cholmod_.solve(r, z);
+      const double rz_next = r.dot(z);
+      p = z + (rz_next / rz) * p;
+      rz = rz_next;
+    }
+    rep.t_krylov += tk.seconds();
+    return done;
+  };
   for (int it = 0;; ++it) {
     iterate_energy.push_back(E);
     Stopwatch tg;
@@ -159,11 +212,28 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     };
     assemble();
     double tau = 0;
+    bool fell_back = false;
+    // A Krylov step instead of a factorization (NewtonOptions::krylov_max_iterations)?
+    bool krylov = false;
+    if (options_.krylov_max_iterations > 0 && factor_exact && !project && it > 0 && prev_alpha == 1.0 &&
+        gnorm > options_.grad_tol && gnorm <= options_.krylov_trigger * prev_gnorm) {
+      // One CG iteration costs a back-substitution and a product with the Hessian (NewtonOptions::krylov_cost_ratio).
+      const double per_iteration =
+          options_.krylov_cost_ratio * 4.0 * (cholmod_.factor_nnz() + static_cast<double>(reduced_.nnz()));
+      const double affordable = per_iteration > 0 ? cholmod_.flops() / per_iteration : 0.0;
+      const int budget = static_cast<int>(std::min<double>(options_.krylov_max_iterations, affordable));
+      if (budget >= 2) krylov = krylov_direction(gf, budget, d);
+    }
+    if (krylov) {
+      ++rep.krylov_steps;
+      rep.hessian_pd = false;  // not tested at this iterate (its gradient is above grad_tol)
+      last_iteration_shifted = false;
+    } else {
     // The carried shift (NewtonOptions::shift_carry_min), in the projected phase only.
     if (options_.shift_carry_min > 0 && project && last_iteration_shifted && beta_ >= options_.shift_carry_min &&
         beta_ <= options_.shift_carry_max)
       tau = beta_;
-    bool ok = false, fell_back = false;
+    bool ok = false;
     // The projected fallback, unless the solve stalls (history[k] holds iteration k's gradient norm).
     const int sw = options_.fallback_stall_window;
     const bool stalled = sw > 0 && it >= sw && gnorm > 0.5 * rep.history[static_cast<std::size_t>(it - sw)].grad_norm;
@@ -192,6 +262,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       break;
     }
     rep.hessian_pd = (tau <= options_.pd_tolerance) && !fell_back;
+    factor_exact = tau == 0 && !fell_back && !project;
     rep.fallback_iterations += fell_back ? 1 : 0;
     rep.stall_shifted_iterations += (fallback_phase && stalled && tau > 0) ? 1 : 0;
     last_iteration_shifted = tau > 0;
@@ -218,6 +289,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
         problem_.set_hessian_projection(true);
       }
     }
+    }  // not a Krylov step
     if (gnorm <= options_.grad_tol && rep.hessian_pd) {
       rep.status = NewtonStatus::Converged;
       break;
@@ -233,10 +305,12 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       rep.status = NewtonStatus::MaxIterations;
       break;
     }
-    Stopwatch ts;
-    VecX rhs = -gf;
-    cholmod_.solve(rhs, d);
-    rep.t_solve += ts.seconds();
+    if (!krylov) {
+      Stopwatch ts;
+      VecX rhs = -gf;
+      cholmod_.solve(rhs, d);
+      rep.t_solve += ts.seconds();
+    }
 
     // Line search on the Newton direction, then gradient-descent fallbacks.
     auto line_search = [&](const VecX& dir, double& alpha_out, double& E_out) {
@@ -280,7 +354,9 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     }
     x = x_trial;  // the state of the problem is at x_trial = x
     E = E_new;
-    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, alpha * d.cwiseAbs().maxCoeff(), gd, fell_back};
+    prev_gnorm = gnorm;
+    prev_alpha = gd ? 0.0 : alpha;
+    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, alpha * d.cwiseAbs().maxCoeff(), gd, fell_back, krylov};
     rep.history.push_back(rec);
     if (on_iteration) on_iteration(rec);
   }

@@ -1,9 +1,11 @@
 // The generic Newton solver on small closed-form problems: quadratic convergence on a quadratic, the
-// optional energy-stall test of flat valleys, fixed variables, and the adaptive projection's fallback.
+// optional energy-stall test of flat valleys, fixed variables, the adaptive projection's fallback, the carried
+// shift and the Krylov steps at the end of a solve.
 #include <catch2/catch.hpp>
 #include <cmath>
 
 #include "inflatable/solve/newton.hpp"
+#include "../support/thread_count.hpp"
 
 using namespace inflatable;
 using namespace inflatable::solve;
@@ -312,4 +314,98 @@ TEST_CASE("Newton carries no large shift and none in the exact phase", "[solve][
   const NewtonReport exact0 = solve_weak(1e-5, 0.0, true, x0), exact1 = solve_weak(1e-5, 1e-6, true, x1);
   CHECK(exact0.shifted_iterations >= 2);
   same(exact0, exact1, x0, x1);
+}
+
+namespace {
+// E(x) = sum_i (cosh(x_i - b_i) - 1) + k/2 sum_i (x_{i+1} - x_i)^2: strictly convex, its Hessian (tridiagonal)
+// changes with x, and Newton converges quadratically from 0.
+class CoshChain : public Problem {
+ public:
+  CoshChain(int n, double k) : n_(n), k_(k), b_(n) {
+    for (int i = 0; i < n; ++i) b_[i] = 1.5 * std::sin(0.01 * i) + 0.5 * std::cos(0.037 * i);
+    pat_.n = n;
+    pat_.col_ptr.push_back(0);
+    for (int j = 0; j < n; ++j) {
+      if (j > 0) pat_.row_idx.push_back(j - 1);
+      pat_.row_idx.push_back(j);
+      pat_.col_ptr.push_back(static_cast<Index>(pat_.row_idx.size()));
+    }
+  }
+  Index num_vars() const override { return n_; }
+  void set_vars(const VecX& x) override { x_ = x; }
+  double energy() override {
+    double e = 0;
+    for (int i = 0; i < n_; ++i) e += std::cosh(x_[i] - b_[i]) - 1;
+    for (int i = 0; i + 1 < n_; ++i) e += 0.5 * k_ * (x_[i + 1] - x_[i]) * (x_[i + 1] - x_[i]);
+    return e;
+  }
+  void gradient(VecX& g) override {
+    g.resize(n_);
+    for (int i = 0; i < n_; ++i) g[i] = std::sinh(x_[i] - b_[i]);
+    for (int i = 0; i + 1 < n_; ++i) {
+      const double d = k_ * (x_[i + 1] - x_[i]);
+      g[i] -= d;
+      g[i + 1] += d;
+    }
+  }
+  const SparsityPattern& hessian_pattern() override { return pat_; }
+  void hessian(std::vector<double>& v) override {
+    v.assign(pat_.row_idx.size(), 0.0);
+    for (int j = 0; j < n_; ++j) {
+      const Index diag = pat_.col_ptr[j + 1] - 1;
+      v[diag] = std::cosh(x_[j] - b_[j]) + k_ * ((j > 0) + (j + 1 < n_));
+      if (j > 0) v[diag - 1] = -k_;
+    }
+  }
+
+ private:
+  int n_;
+  double k_;
+  VecX x_, b_;
+  SparsityPattern pat_;
+};
+}  // namespace
+
+TEST_CASE("Newton's Krylov steps replace factorizations at the end of a solve, with the same bits on any thread count",
+          "[solve][unit]") {
+  // 6000 unknowns: above kSplitMinDof, so the factorizations and back-substitutions are the split ones.
+  auto run = [](int krylov, double cost_ratio, int threads, VecX& x) {
+    testing::ThreadCount tc(threads);
+    CoshChain p(6000, 3.0);
+    NewtonOptions o;
+    o.grad_tol = 1e-12;
+    o.krylov_max_iterations = krylov;
+    o.krylov_cost_ratio = cost_ratio;
+    NewtonSolver s(p, o);
+    x = VecX::Zero(6000);
+    return s.solve(x);
+  };
+  VecX x_ref, x_k, x_k1, x_guard;
+  const NewtonReport ref = run(0, 30, 2, x_ref);
+  REQUIRE(ref.status == NewtonStatus::Converged);
+  CHECK(ref.krylov_steps == 0);
+  // The tridiagonal factor is cheap next to a back-substitution, so CG is affordable only with the cost ratio
+  // lowered (the default 30 keeps factorizing here).
+  const NewtonReport guard = run(10, 30, 2, x_guard);
+  CHECK(guard.krylov_steps == 0);
+  CHECK(guard.factorizations == ref.factorizations);
+  const NewtonReport kr = run(10, 1e-9, 2, x_k);
+  INFO("iterations " << ref.iterations << " / " << kr.iterations << ", factorizations " << ref.factorizations << " / "
+                     << kr.factorizations << ", Krylov steps " << kr.krylov_steps << " (" << kr.krylov_iterations
+                     << " CG iterations)");
+  REQUIRE(kr.status == NewtonStatus::Converged);
+  CHECK(kr.hessian_pd);  // the converged iterate is factorized
+  CHECK(kr.krylov_steps >= 1);
+  CHECK(kr.krylov_iterations >= kr.krylov_steps);
+  CHECK(kr.factorizations == ref.factorizations - kr.krylov_steps + (kr.iterations - ref.iterations));
+  CHECK(kr.iterations <= ref.iterations + 1);
+  int flagged = 0;
+  for (const NewtonIteration& it : kr.history) flagged += it.krylov ? 1 : 0;
+  CHECK(flagged == kr.krylov_steps);
+  CHECK((x_k - x_ref).cwiseAbs().maxCoeff() < 1e-10);
+  // One thread: the same path and bits.
+  const NewtonReport kr1 = run(10, 1e-9, 1, x_k1);
+  CHECK(kr1.krylov_steps == kr.krylov_steps);
+  CHECK(kr1.krylov_iterations == kr.krylov_iterations);
+  CHECK((x_k1 - x_k).cwiseAbs().maxCoeff() == 0.0);
 }

@@ -29,6 +29,8 @@ class CholmodSolver {
   void solve(const VecX& b, VecX& x) const;
   // Nonzeros of the factor L (after analyze / factorize; for a split factorization its stored entries).
   double factor_nnz() const;
+  // Floating-point operations of one numeric factorization of the whole matrix (from analyze()).
+  double flops() const;
   std::string ordering_name() const;
   // Threads CHOLMOD and its (OpenMP) BLAS may use, at most one per core. 1 runs the call serialised;
   // n > 1 runs it in a host OpenMP teams region whose thread limit caps Debian CHOLMOD 3's hard-coded

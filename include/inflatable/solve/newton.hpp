@@ -90,6 +90,23 @@ struct NewtonOptions {
   // sees no negative curvature, steps back towards it and the solve stalls, while the shifted exact step
   // moves away along the unstable direction. 0 = never skipped.
   int fallback_stall_window = 10;
+  // Krylov steps at the end of a solve (0 = off). In the exact phase (or without adaptive projection), after a
+  // full Newton step that cut the gradient norm by krylov_trigger or more, while the kept factorization is of
+  // an exact, unshifted Hessian (of an earlier iterate), the direction is computed by conjugate gradients on the
+  // new Hessian, preconditioned with that factorization, instead of factorizing, to a residual of krylov_rtol of
+  // the gradient. Near a minimum the Hessian changes little, so a few iterations suffice; elsewhere (a crawl
+  // whose tension states switch) the trigger does not fire. The iterations allowed: krylov_max_iterations, and at
+  // most (factorization flops) / (krylov_cost_ratio x (flops of a back-substitution and a product with the
+  // Hessian, 4 per stored entry of the factor and of the matrix)); with fewer than 2 the Hessian is factorized.
+  // The budget is decided from the analysis alone, so the path has the same bits on any thread count and in every
+  // run. (A back-substitution runs at about a tenth of a factorization's rate per flop here, so the default 30
+  // allows about a third of a factorization's time: 5 iterations at 402 213 DoF, 2 on the forward design.) If CG
+  // does not converge or meets non-positive curvature, the Hessian is factorized as usual. An iterate that meets
+  // grad_tol is always factorized (the positive-definiteness test, and the factorization kept for adjoint solves).
+  int krylov_max_iterations = 0;
+  double krylov_trigger = 0.1;
+  double krylov_rtol = 1e-3;
+  double krylov_cost_ratio = 30;
   CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
   int blas_threads = 0;  // threads inside CHOLMOD, 0 = automatic (CholmodSolver::set_blas_threads)
   bool split_factorization = true;  // CholmodSolver::set_split
@@ -104,6 +121,7 @@ struct NewtonIteration {
   double step_max;  // largest absolute entry of the accepted step (variables' units)
   bool gradient_descent;
   bool projected_fallback;  // the exact Hessian was indefinite and the projected one was used (tau applies to it)
+  bool krylov = false;      // the direction came from preconditioned CG (NewtonOptions::krylov_max_iterations)
 };
 
 struct NewtonReport {
@@ -116,6 +134,7 @@ struct NewtonReport {
   int fallback_iterations = 0;  // exact-phase iterations that took the projected Hessian (projected_fallback)
   int stall_shifted_iterations = 0;  // exact-phase iterations shifted instead of falling back (fallback_stall_window)
   int factorizations = 0;      // numeric factorizations (including failed attempts)
+  int krylov_steps = 0, krylov_iterations = 0;  // iterations whose direction came from PCG, and its CG iterations
   int backtracks = 0, gd_steps = 0;
   double last_tau = 0;
   Index free_vars = 0;
@@ -123,6 +142,7 @@ struct NewtonReport {
   Index split_separator = 0;   // separator columns of a split factorization (CholmodSolver::set_split), 0 = whole
   // seconds
   double t_energy = 0, t_gradient = 0, t_hessian = 0, t_analyze = 0, t_factorize = 0, t_solve = 0, t_total = 0;
+  double t_krylov = 0;  // PCG, attempts that fell back to a factorization included
   std::vector<NewtonIteration> history;
 };
 
