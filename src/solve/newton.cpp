@@ -229,66 +229,66 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
       rep.hessian_pd = false;  // not tested at this iterate (its gradient is above grad_tol)
       last_iteration_shifted = false;
     } else {
-    // The carried shift (NewtonOptions::shift_carry_min), in the projected phase only.
-    if (options_.shift_carry_min > 0 && project && last_iteration_shifted && beta_ >= options_.shift_carry_min &&
-        beta_ <= options_.shift_carry_max)
-      tau = beta_;
-    bool ok = false;
-    // The projected fallback, unless the solve stalls (history[k] holds iteration k's gradient norm).
-    const int sw = options_.fallback_stall_window;
-    const bool stalled = sw > 0 && it >= sw && gnorm > 0.5 * rep.history[static_cast<std::size_t>(it - sw)].grad_norm;
-    const bool fallback_phase = !project && options_.adaptive_projection && options_.projected_fallback;
-    for (;;) {
-      Stopwatch tf;
-      ++rep.factorizations;
-      ok = cholmod_.factorize(reduced_values_, tau * scale);
-      rep.t_factorize += tf.seconds();
-      if (ok) break;
-      if (tau == 0 && fallback_phase && !stalled && !fell_back) {
-        // The exact phase's Hessian is indefinite: this iteration takes the projected one instead.
-        fell_back = true;
-        problem_.set_hessian_projection(true);
-        assemble();
-        problem_.set_hessian_projection(false);
-        continue;
+      // The carried shift (NewtonOptions::shift_carry_min), in the projected phase only.
+      if (options_.shift_carry_min > 0 && project && last_iteration_shifted && beta_ >= options_.shift_carry_min &&
+          beta_ <= options_.shift_carry_max)
+        tau = beta_;
+      bool ok = false;
+      // The projected fallback, unless the solve stalls (history[k] holds iteration k's gradient norm).
+      const int sw = options_.fallback_stall_window;
+      const bool stalled = sw > 0 && it >= sw && gnorm > 0.5 * rep.history[static_cast<std::size_t>(it - sw)].grad_norm;
+      const bool fallback_phase = !project && options_.adaptive_projection && options_.projected_fallback;
+      for (;;) {
+        Stopwatch tf;
+        ++rep.factorizations;
+        ok = cholmod_.factorize(reduced_values_, tau * scale);
+        rep.t_factorize += tf.seconds();
+        if (ok) break;
+        if (tau == 0 && fallback_phase && !stalled && !fell_back) {
+          // The exact phase's Hessian is indefinite: this iteration takes the projected one instead.
+          fell_back = true;
+          problem_.set_hessian_projection(true);
+          assemble();
+          problem_.set_hessian_projection(false);
+          continue;
+        }
+        tau = std::max(4 * tau, beta_);
+        if (tau > options_.tau_max) break;
       }
-      tau = std::max(4 * tau, beta_);
-      if (tau > options_.tau_max) break;
-    }
-    last_shift_ = tau * scale;
-    rep.last_tau = tau;
-    if (!ok) {
-      rep.status = NewtonStatus::ShiftDiverged;
-      break;
-    }
-    rep.hessian_pd = (tau <= options_.pd_tolerance) && !fell_back;
-    factor_exact = tau == 0 && !fell_back && !project;
-    rep.fallback_iterations += fell_back ? 1 : 0;
-    rep.stall_shifted_iterations += (fallback_phase && stalled && tau > 0) ? 1 : 0;
-    last_iteration_shifted = tau > 0;
-    if (tau > 0) {
-      ++rep.shifted_iterations;
-      beta_ = std::max(tau / 2, options_.beta_min);
-    }
-    if (options_.adaptive_projection) {
-      // Exact Hessian indefinite -> count; projected Hessian PD -> count towards switching off.
-      if (tau == 0 && !fell_back) {
-        ++pd_streak;
-        indef_streak = 0;
-      } else {
-        ++indef_streak;
-        pd_streak = 0;
+      last_shift_ = tau * scale;
+      rep.last_tau = tau;
+      if (!ok) {
+        rep.status = NewtonStatus::ShiftDiverged;
+        break;
       }
-      if (project && pd_streak >= options_.project_off_after) {
-        project = false;
-        pd_streak = 0;
-        problem_.set_hessian_projection(false);
-      } else if (!project && indef_streak >= options_.project_on_after) {
-        project = true;
-        indef_streak = 0;
-        problem_.set_hessian_projection(true);
+      rep.hessian_pd = (tau <= options_.pd_tolerance) && !fell_back;
+      factor_exact = tau == 0 && !fell_back && !project;
+      rep.fallback_iterations += fell_back ? 1 : 0;
+      rep.stall_shifted_iterations += (fallback_phase && stalled && tau > 0) ? 1 : 0;
+      last_iteration_shifted = tau > 0;
+      if (tau > 0) {
+        ++rep.shifted_iterations;
+        beta_ = std::max(tau / 2, options_.beta_min);
       }
-    }
+      if (options_.adaptive_projection) {
+        // Exact Hessian indefinite -> count; projected Hessian PD -> count towards switching off.
+        if (tau == 0 && !fell_back) {
+          ++pd_streak;
+          indef_streak = 0;
+        } else {
+          ++indef_streak;
+          pd_streak = 0;
+        }
+        if (project && pd_streak >= options_.project_off_after) {
+          project = false;
+          pd_streak = 0;
+          problem_.set_hessian_projection(false);
+        } else if (!project && indef_streak >= options_.project_on_after) {
+          project = true;
+          indef_streak = 0;
+          problem_.set_hessian_projection(true);
+        }
+      }
     }  // not a Krylov step
     if (gnorm <= options_.grad_tol && rep.hessian_pd) {
       rep.status = NewtonStatus::Converged;
@@ -356,7 +356,8 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     E = E_new;
     prev_gnorm = gnorm;
     prev_alpha = gd ? 0.0 : alpha;
-    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, alpha * d.cwiseAbs().maxCoeff(), gd, fell_back, krylov};
+    NewtonIteration rec{it, E, gnorm, tau, alpha * d.norm(), alpha, alpha * d.cwiseAbs().maxCoeff(),
+                        gd, fell_back, krylov};
     rep.history.push_back(rec);
     if (on_iteration) on_iteration(rec);
   }
