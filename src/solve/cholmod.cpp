@@ -218,12 +218,11 @@ void allocate_numeric(cholmod_factor* L, cholmod_common& c) {
 }
 
 // CHOLMOD's blocks of kHugeBlockMin bytes or more (the factor, its analysis's copies of the pattern, the
-// split's halves) come 2 MiB-aligned and on huge pages where the kernel has them (allocate_large); the rest
-// from malloc. Set once, before the first CHOLMOD call (SuiteSparse_config is global).
-void* cholmod_malloc(size_t bytes) { return allocate_large(bytes); }
+// split's halves) are advised for huge pages (allocate_large: malloc plus the advice on the block's 2 MiB-aligned
+// interior). Set once, before the first CHOLMOD call (SuiteSparse_config is global).
 void use_large_block_allocator() {
   static const bool installed = [] {
-    SuiteSparse_config.malloc_func = &cholmod_malloc;
+    SuiteSparse_config.malloc_func = &allocate_large;
     return true;
   }();
   (void)installed;

@@ -126,23 +126,6 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
   // Hessian, and the last step.
   bool factor_exact = false;
   double prev_gnorm = 0, prev_alpha = 0;
-  // y = H x with the reduced Hessian (upper triangle by columns), serial: the same bits on any thread count.
-  auto hessian_times = [&](const VecX& xv, VecX& y) {
-    y.setZero(nf);
-    const Index* cp = reduced_.col_ptr.data();
-    const Index* ri = reduced_.row_idx.data();
-    const double* v = reduced_values_.data();
-    for (Index j = 0; j < nf; ++j) {
-      const double xj = xv[j];
-      double acc = 0;
-      for (Index k = cp[j]; k < cp[j + 1]; ++k) {
-        const Index i = ri[k];
-        y[i] += v[k] * xj;
-        if (i != j) acc += v[k] * xv[i];
-      }
-      y[j] += acc;
-    }
-  };
   // Preconditioned CG for H dir = -gf from dir = 0 with the kept factorization; true when the residual reached
   // krylov_rtol |gf| within `budget` iterations with positive curvature throughout.
   auto krylov_direction = [&](const VecX& gfree, int budget, VecX& dir) {
@@ -156,7 +139,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
     const double stop = options_.krylov_rtol * b.norm();
     bool done = false;
     for (int k = 0; k < budget && !done; ++k) {
-      hessian_times(p, Ap);
+      symmetric_multiply(reduced_, reduced_values_, p, Ap);  // serial: the same bits on any thread count
       const double pap = p.dot(Ap);
       if (!(pap > 0) || !(rz > 0)) break;
       const double a = rz / pap;

@@ -13,7 +13,8 @@
 // Convergence requires ||g_free|| <= grad_tol (or, when enabled, an energy that stalled: energy_rtol) AND a
 // positive-definite (unshifted, not a projected fallback) Hessian at the final iterate; the factorization kept
 // afterwards is the one at the returned iterate (for adjoint solves): on convergence that of the Hessian the
-// solve ended with (exact in the exact phase), on other exits possibly a shifted or a projected-fallback one.
+// solve ended with (exact in the exact phase), on other exits possibly a shifted or a projected-fallback one, or,
+// after Krylov steps (krylov_max_iterations), that of an earlier iterate.
 // The solver never prints-and-continues: every way out is a NewtonStatus the caller must handle.
 #pragma once
 #include <functional>
