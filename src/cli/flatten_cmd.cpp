@@ -47,6 +47,7 @@ Json newton_json(const solve::NewtonReport& r) {
           {"gradient_descent_steps", r.gd_steps},
           {"factor_nnz", r.factor_nnz},
           {"factor_split_separator", r.split_separator},
+          {"factor_single_precision_halves", r.single_precision_halves},
           {"timings_s",
            {{"energy", r.t_energy},
             {"gradient", r.t_gradient},

@@ -48,7 +48,7 @@ const Json& default_config() {
     "start": { "shape": "dome", "dome_height": 0.05, "perturbation": 1e-3, "seed": 1 },
     "attraction": { "weight": 0.0 },
     "multilevel": { "max_levels": 3, "min_dof": 30000, "min_edges_per_channel": 3.0, "max_edges_per_channel": 10.0, "area_factor": 4.0, "coarse_grad_tol": 1e-6 },
-    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "shift_carry_min": 1e-6, "krylov_max_iterations": 8, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive", "blas_threads": 0, "split_factorization": true }
+    "newton": { "max_iterations": 1000, "grad_tol": 1e-9, "beta": 1e-4, "shift_carry_min": 1e-6, "krylov_max_iterations": 8, "max_backtracks": 25, "ordering": "metis", "projection": "adaptive", "blas_threads": 0, "split_factorization": true, "factor_precision": "mixed" }
   })");
   return d;
 }
@@ -92,6 +92,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS (and of a split factorization's dense part), at most one per core; 0 = automatic (the OpenMP threads, see --threads, when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1; a split factorization's dense part always on the OpenMP threads)"},
       {"/newton/split_factorization", T::Boolean, 0, 0, false, {}, "split the factorization in two halves of the elimination tree, factorized at the same time on two threads or one after the other on one; its factor has the same bits on any thread count (from 4000 unknowns, when it pays on two cores; needs blas_threads != 1)"},
+      {"/newton/factor_precision", T::String, 0, 0, false, {"mixed", "double"}, "precision of the split factorization's two halves: mixed computes and stores them in single precision (twice as fast, half the memory; each Newton direction exact to about 1e-7 times the Hessian's condition number, the gradient and the convergence test always exact), double as CHOLMOD does; an unsplit factorization and the dense separator part are always in double precision"},
       {"/newton/max_backtracks", T::Integer, 1, 200, false, {}, "line-search halvings before the gradient-descent fallback"},
   };
   return r;
@@ -292,6 +293,8 @@ std::unique_ptr<LevelModel> build_level(sheet::SheetMesh mesh, const SimulateInp
   no.max_backtracks = cfg["newton"]["max_backtracks"].get<int>();
   no.blas_threads = cfg["newton"]["blas_threads"].get<int>();
   no.split_factorization = cfg["newton"]["split_factorization"].get<bool>();
+  no.precision = cfg["newton"]["factor_precision"].get<std::string>() == "double" ? solve::CholmodSolver::Precision::Double
+                                                                                  : solve::CholmodSolver::Precision::Mixed;
   no.krylov_max_iterations = cfg["newton"]["krylov_max_iterations"].get<int>();
   {
     const std::string pr = cfg["newton"]["projection"].get<std::string>();

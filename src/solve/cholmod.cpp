@@ -20,6 +20,7 @@
 
 #include "inflatable/core/error.hpp"
 #include "inflatable/core/parallel.hpp"
+#include "inflatable/solve/supernodal.hpp"
 
 // BLAS / LAPACK, declared as CHOLMOD calls them: without the hidden lengths of the character arguments (all
 // single letters, and ignored by OpenBLAS).
@@ -35,6 +36,8 @@
 // successful one 1.26 s), its 101k and 22k levels 0.25 -> 0.07 s and 0.50 -> 0.11 s; the forward design's
 // 20 fine and 24 coarse failures 0.75-0.96 -> 0.50-0.59 s and 0.21 -> 0.09-0.10 s. A factorization that
 // succeeds never sees the flag, so its bits are those of the library's routines.
+// In mixed precision (CholmodSolver::set_precision) the halves are this program's own single-precision
+// factorizations (supernodal.hpp), which check the same flag at every supernode and set it themselves.
 //
 // The parameter lists must be exactly those of the callers: a callee owns its stack-passed arguments, and a
 // definition with two more of them (the hidden lengths) let the compiler's tail call overwrite CHOLMOD's locals.
@@ -410,13 +413,15 @@ struct CholmodSolver::Impl {
     cholmod_common c{};
     bool started = false;
     cholmod_sparse* A = nullptr;           // lower triangle: own columns, then the separator
-    cholmod_factor* L = nullptr;           // its natural-order supernodal factor
+    cholmod_factor* L = nullptr;           // its natural-order supernodal factor (only its analysis when mixed)
     std::vector<std::int32_t> slot;        // caller's value k -> slot in A->x, or -1
     std::vector<SuiteSparse_long> cols;    // permuted column of each own column
     std::vector<double> Lb;                // ns x ns, lower: the separator block of L
+    SupernodalFloatFactor F;               // mixed precision: the numeric factor (L stays symbolic)
     bool ok = false;
   };
   bool split = false;
+  bool mixed = false;  // the halves' factors in single precision (CholmodSolver::set_precision)
   std::array<Half, 2> half;
   Index ns = 0;
   std::vector<SuiteSparse_long> sep_cols;          // permuted columns of the separator
@@ -490,6 +495,7 @@ void CholmodSolver::analyze(const SparsityPattern& p) {
   if (m.A) cholmod_l_free_sparse(&m.A, &m.c);
   m.factor_ok = false;
   m.free_split();
+  m.mixed = precision_ == Precision::Mixed;
   m.permuted = false;
   m.to_permuted.clear();
   m.perm.clear();
@@ -668,6 +674,15 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
       throw_internal("CHOLMOD split: the analysis of a half did not keep its natural ordering");
     hf.Lb.assign(static_cast<size_t>(ns * ns), 0.0);
   }
+  if (mixed)
+    run_two([&](int h) {
+      Half& hf = half[static_cast<size_t>(h)];
+      using I = SupernodalFloatFactor::Int;
+      static_assert(sizeof(I) == sizeof(SuiteSparse_long));
+      hf.F.set_structure(static_cast<I>(hf.L->n), static_cast<I>(hf.L->nsuper), static_cast<const I*>(hf.L->super),
+                         static_cast<const I*>(hf.L->pi), static_cast<const I*>(hf.L->px),
+                         static_cast<const I*>(hf.L->s), static_cast<I>(hf.L->xsize));
+    });
   M.assign(static_cast<size_t>(ns * ns), 0.0);
   split = true;
 }
@@ -777,6 +792,14 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
     const std::int32_t* slot = hf.slot.data();
     for (Index k = 0; k < nv; ++k)
       if (slot[k] >= 0) ax[slot[k]] = values[static_cast<size_t>(k)];
+    if (mixed) {
+      using I = SupernodalFloatFactor::Int;
+      const I info = hf.F.factorize(static_cast<const I*>(hf.A->p), static_cast<const I*>(hf.A->i), ax, shift, &failed);
+      if (info != 0) failed.store(true, std::memory_order_relaxed);
+      hf.ok = info == 0 && !failed.load();
+      if (hf.ok) hf.F.trailing_block(static_cast<I>(ns), hf.Lb.data());
+      return;
+    }
     t_half_failed = &failed;
     const int ok = cholmod_l_factorize_p(hf.A, beta, nullptr, 0, hf.L, &hf.c);
     t_half_failed = nullptr;
@@ -813,6 +836,14 @@ void CholmodSolver::Impl::solve_split(const VecX& pb, VecX& xp) {
     run_two([&](int h) {
       Half& hf = half[static_cast<size_t>(h)];
       VecX& v = y[static_cast<size_t>(h)];
+      if (mixed) {
+        if (sys == CHOLMOD_L)
+          hf.F.forward(v.data());
+        else
+          hf.F.backward(v.data());
+        ok[static_cast<size_t>(h)] = true;
+        return;
+      }
       cholmod_dense B{};
       B.nrow = static_cast<size_t>(v.size());
       B.ncol = 1;
@@ -860,8 +891,10 @@ void CholmodSolver::prepare_factorization() {
   if (prepermute_ && !m.permuted) {
     m.factor_ok = false;
     switch_to_permuted();
-    if (m.split)
-      for (auto& hf : m.half) allocate_numeric(hf.L, hf.c);
+    if (m.split) {
+      if (!m.mixed)
+        for (auto& hf : m.half) allocate_numeric(hf.L, hf.c);
+    }
     else
       allocate_numeric(m.L, m.c);
   }
@@ -941,6 +974,7 @@ double CholmodSolver::factor_nnz() const {
 double CholmodSolver::flops() const { return impl_->flops; }
 bool CholmodSolver::split_active() const { return impl_->split; }
 Index CholmodSolver::split_separator() const { return impl_->ns; }
+bool CholmodSolver::single_precision_halves() const { return impl_->split && impl_->mixed; }
 
 std::string CholmodSolver::ordering_name() const {
   switch (impl_->ordering) {

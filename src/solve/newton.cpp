@@ -31,6 +31,7 @@ NewtonSolver::NewtonSolver(Problem& problem, NewtonOptions options)
     : problem_(problem), options_(options), cholmod_(options.ordering), beta_(options.beta) {
   cholmod_.set_blas_threads(options.blas_threads);
   cholmod_.set_split(options.split_factorization);
+  cholmod_.set_precision(options.precision);
 }
 
 NewtonSolver::~NewtonSolver() = default;
@@ -346,6 +347,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
   }
   rep.factor_nnz = cholmod_.factor_nnz();
   rep.split_separator = cholmod_.split_separator();
+  rep.single_precision_halves = cholmod_.single_precision_halves();
   rep.t_total = total.seconds();
   return rep;
 }

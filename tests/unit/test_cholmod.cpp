@@ -352,6 +352,73 @@ TEST_CASE("CHOLMOD's split factorization stays exact after a half stopped at an 
   }
 }
 
+TEST_CASE("The split factorization in mixed precision solves to single-precision accuracy on every path", "[solve][unit]") {
+  // The halves' factors in single precision (CholmodSolver::Precision::Mixed, supernodal.hpp). A solve then has
+  // the backward error of a float factor: ||A x - b|| / (||A|| ||x|| + ||b||) of a few times float's unit
+  // round-off (6e-8), where a double factor gives about 1e-16; its error in x is at most about that times the
+  // condition number. This grid's eigenvalues lie in [1e-3, 12] (Gershgorin: edge weights 0.5-1.5, four per
+  // node) plus the shift, so ||A|| <= 12 + shift and cond <= (12 + shift) / (1e-3 + shift): 1.2e4 for shift 0.
+  SparsityPattern pat;
+  std::vector<double> val;
+  weighted_grid(150, 1e-3, pat, val);
+  const VecX b = scrambled_rhs(pat.n);
+  CholmodSolver dbl, mixed;
+  mixed.set_precision(CholmodSolver::Precision::Mixed);
+  CHECK(dbl.precision() == CholmodSolver::Precision::Double);  // the default
+  dbl.analyze(pat);
+  mixed.analyze(pat);
+  for (double shift : {0.0, 0.25, 2.0}) {
+    INFO("shift " << shift);
+    REQUIRE(dbl.factorize(val, shift));
+    REQUIRE(mixed.factorize(val, shift));
+    REQUIRE(mixed.split_active());
+    VecX x_dbl, x_mixed;
+    dbl.solve(b, x_dbl);
+    mixed.solve(b, x_mixed);
+    const double norm_a = 12.0 + shift, cond = norm_a / (1e-3 + shift);
+    const double backward = (apply(pat, val, shift, x_mixed) - b).norm() / (norm_a * x_mixed.norm() + b.norm());
+    const double error = (x_mixed - x_dbl).norm() / x_dbl.norm();
+    CAPTURE(backward, error, cond);
+    CHECK(backward <= 1e-6);
+    CHECK(error <= 1e-7 * cond);
+    // Not the double factor's answer: a float factor's round-off shows (this cannot pass by accident if the halves
+    // were still factorized in double precision).
+    CHECK(backward >= 1e-12);
+  }
+  // Definiteness as the double factor reports it (the smooth modes go negative at shift -0.01).
+  CHECK_FALSE(mixed.factorize(val, -0.01));
+  CHECK_FALSE(mixed.factorized());
+  CHECK_FALSE(mixed.factorize(val, -20.0));
+  REQUIRE(mixed.factorize(val, 0.25));
+  VecX x_ref;
+  mixed.solve(b, x_ref);
+  // Inside a parallel region, on one thread, and after a half stopped at a local indefinite pivot: the same bits.
+  VecX x_par;
+  REQUIRE(solve_in_parallel_region(mixed, val, 0.25, b, x_par));
+  CHECK((x_par - x_ref).cwiseAbs().maxCoeff() == 0.0);
+  {
+    testing::ThreadCount threads(1);
+    CholmodSolver one;
+    one.set_precision(CholmodSolver::Precision::Mixed);
+    one.analyze(pat);
+    REQUIRE(one.factorize(val, 0.25));
+    REQUIRE(one.split_active());
+    VecX x_one;
+    one.solve(b, x_one);
+    CHECK((x_one - x_ref).cwiseAbs().maxCoeff() == 0.0);
+  }
+  std::vector<double> bad = val;
+  bad[static_cast<std::size_t>(pat.col_ptr[1] - 1)] = -5.0;  // the diagonal of column 0, a grid corner
+  for (int k = 0; k < 2; ++k) CHECK_FALSE(mixed.factorize(bad, 0.0));
+  CHECK(mixed.factorize(bad, 6.0));
+  REQUIRE(mixed.factorize(val, 0.25));
+  VecX x_after;
+  mixed.solve(b, x_after);
+  CHECK((x_after - x_ref).cwiseAbs().maxCoeff() == 0.0);
+  // Half the factor's bytes for the halves: the count of stored entries is that of the double split.
+  CHECK(mixed.factor_nnz() == Approx(dbl.factor_nnz()));
+}
+
 TEST_CASE("The OpenMP runtime that CHOLMOD and OpenBLAS call is the one the build linked", "[cholmod][openmp]") {
   // CMakeLists.txt links LLVM's libomp ahead of the libgomp that CHOLMOD and OpenBLAS pull in, so that their
   // parallel regions run on it. openmp_runtime() looks GOMP_parallel up at the version CHOLMOD and OpenBLAS

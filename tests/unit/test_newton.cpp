@@ -409,3 +409,34 @@ TEST_CASE("Newton's Krylov steps replace factorizations at the end of a solve, w
   CHECK(kr1.krylov_iterations == kr.krylov_iterations);
   CHECK((x_k1 - x_k).cwiseAbs().maxCoeff() == 0.0);
 }
+
+TEST_CASE("Newton with the split factorization in mixed precision converges to the same minimizer", "[solve][unit]") {
+  // Single-precision halves (NewtonOptions::precision): every direction is exact only to about 1e-7 x cond(H),
+  // so the last iterations converge linearly at about that rate instead of quadratically, but the gradient and
+  // the convergence test are exact, so the minimizer is the double solve's to grad_tol / (smallest eigenvalue).
+  auto run = [](CholmodSolver::Precision precision, int threads, VecX& x) {
+    testing::ThreadCount tc(threads);
+    CoshChain p(6000, 3.0);
+    NewtonOptions o;
+    o.grad_tol = 1e-12;
+    o.precision = precision;
+    NewtonSolver s(p, o);
+    x = VecX::Zero(6000);
+    return s.solve(x);
+  };
+  VecX x_dbl, x_mixed, x_one;
+  const NewtonReport dbl = run(CholmodSolver::Precision::Double, 2, x_dbl);
+  const NewtonReport mixed = run(CholmodSolver::Precision::Mixed, 2, x_mixed);
+  INFO("iterations " << dbl.iterations << " / " << mixed.iterations);
+  REQUIRE(dbl.status == NewtonStatus::Converged);
+  REQUIRE(mixed.status == NewtonStatus::Converged);
+  CHECK(mixed.hessian_pd);
+  CHECK(mixed.split_separator > 0);  // the split (and so the single-precision halves) was used
+  CHECK(mixed.grad_norm <= 1e-12);
+  CHECK(mixed.iterations <= dbl.iterations + 2);
+  CHECK((x_mixed - x_dbl).cwiseAbs().maxCoeff() < 1e-10);
+  // One thread: the same path and bits.
+  const NewtonReport one = run(CholmodSolver::Precision::Mixed, 1, x_one);
+  CHECK(one.iterations == mixed.iterations);
+  CHECK((x_one - x_mixed).cwiseAbs().maxCoeff() == 0.0);
+}

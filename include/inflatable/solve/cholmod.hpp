@@ -63,8 +63,19 @@ class CholmodSolver {
   // set_split and set_blas_threads(1) change that only at the next analyze(). Same solutions to round-off. factor_nnz() then counts the
   // stored entries (both halves, each with its separator block, and the dense factor).
   void set_split(bool on) { split_ = on; }
+  // Precision of a split factorization's halves (set before analyze(); a whole, unsplit factorization and the
+  // split's dense separator part are always in double precision). Mixed: the halves' factors are computed and
+  // stored in single precision by this program's own supernodal factorization (supernodal.hpp) on CHOLMOD's
+  // symbolic analysis, and every solve computes in double precision from them. Twice the BLAS speed and half
+  // the factor's memory; a solve is then exact to about 1e-7 times the matrix's condition number rather than
+  // 1e-16 times it, which a Newton step does not need (docs/simulate-performance.md, "(s24)"). Its factor, too,
+  // has the same bits on any number of threads.
+  enum class Precision { Double, Mixed };
+  void set_precision(Precision p) { precision_ = p; }
+  Precision precision() const { return precision_; }
   bool split_active() const;      // after the first factorization
   Index split_separator() const;  // separator columns of the split (0 if none)
+  bool single_precision_halves() const;  // after the first factorization: a split with Precision::Mixed
   static constexpr Index kSplitMinDof = 4000;
   static constexpr Index kMaxSeparator = 4000;
 
@@ -75,6 +86,7 @@ class CholmodSolver {
   int blas_threads_ = 0;
   bool prepermute_ = true;
   bool split_ = true;
+  Precision precision_ = Precision::Double;
 };
 
 }  // namespace inflatable::solve

@@ -111,6 +111,10 @@ struct NewtonOptions {
   CholmodSolver::Ordering ordering = CholmodSolver::Ordering::Metis;
   int blas_threads = 0;  // threads inside CHOLMOD, 0 = automatic (CholmodSolver::set_blas_threads)
   bool split_factorization = true;  // CholmodSolver::set_split
+  // Precision of a split factorization's halves (CholmodSolver::set_precision): Mixed stores them in single
+  // precision, twice as fast; each Newton direction is then exact to about 1e-7 x cond(H) (the gradient and
+  // the convergence test are always exact).
+  CholmodSolver::Precision precision = CholmodSolver::Precision::Double;
 };
 
 enum class NewtonStatus { Converged, MaxIterations, LineSearchFailed, ShiftDiverged, NonFinite };
@@ -141,6 +145,7 @@ struct NewtonReport {
   Index free_vars = 0;
   double factor_nnz = 0;
   Index split_separator = 0;   // separator columns of a split factorization (CholmodSolver::set_split), 0 = whole
+  bool single_precision_halves = false;  // the split's halves were factorized in single precision (NewtonOptions::precision)
   // seconds
   double t_energy = 0, t_gradient = 0, t_hessian = 0, t_analyze = 0, t_factorize = 0, t_solve = 0, t_total = 0;
   double t_krylov = 0;  // PCG, attempts that fell back to a factorization included

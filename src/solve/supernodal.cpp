@@ -1,0 +1,200 @@
+#include "inflatable/solve/supernodal.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <cstring>
+#include <limits>
+#include <string>
+
+#include "inflatable/core/error.hpp"
+#include "inflatable/core/parallel.hpp"
+
+extern "C" {
+void ssyrk_(const char* uplo, const char* trans, const int* n, const int* k, const float* alpha, const float* a,
+            const int* lda, const float* beta, float* c, const int* ldc);
+void sgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k, const float* alpha,
+            const float* a, const int* lda, const float* b, const int* ldb, const float* beta, float* c,
+            const int* ldc);
+void spotrf_(const char* uplo, const int* n, float* a, const int* lda, int* info);
+void strsm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m, const int* n,
+            const float* alpha, const float* a, const int* lda, float* b, const int* ldb);
+}
+
+namespace inflatable::solve {
+
+namespace {
+int as_int(SupernodalFloatFactor::Int v) { return static_cast<int>(v); }
+}  // namespace
+
+void SupernodalFloatFactor::Free::operator()(float* p) const { std::free(p); }
+
+void SupernodalFloatFactor::set_structure(Int n, Int nsuper, const Int* super, const Int* pi, const Int* px,
+                                          const Int* rows, Int xsize) {
+  if (n <= 0 || nsuper <= 0 || n >= std::numeric_limits<std::int32_t>::max())
+    throw_internal("supernodal factor: bad size");
+  n_ = n;
+  nsuper_ = nsuper;
+  xsize_ = xsize;
+  super_.assign(super, super + nsuper + 1);
+  pi_.assign(pi, pi + nsuper + 1);
+  px_.assign(px, px + nsuper + 1);
+  rows_.resize(static_cast<size_t>(pi[nsuper]));
+  for (size_t q = 0; q < rows_.size(); ++q) rows_[q] = static_cast<std::int32_t>(rows[q]);
+  supermap_.resize(static_cast<size_t>(n));
+  for (Int s = 0; s < nsuper; ++s)
+    for (Int k = super[s]; k < super[s + 1]; ++k) supermap_[static_cast<size_t>(k)] = static_cast<std::int32_t>(s);
+  x_.reset(static_cast<float*>(allocate_large(sizeof(float) * static_cast<size_t>(std::max<Int>(xsize, 1)))));
+  if (!x_) throw_internal("supernodal factor: cannot allocate " + std::to_string(xsize) + " entries");
+  // Touched now (zeroed), so that the first factorization does not pay the page faults.
+  std::memset(x_.get(), 0, sizeof(float) * static_cast<size_t>(xsize));
+  map_.assign(static_cast<size_t>(n), 0);
+  head_.assign(static_cast<size_t>(nsuper), -1);
+  next_.assign(static_cast<size_t>(nsuper), -1);
+  lpos_.assign(static_cast<size_t>(nsuper), 0);
+  Int maxrow = 0;
+  for (Int s = 0; s < nsuper; ++s) maxrow = std::max(maxrow, pi[s + 1] - pi[s]);
+  relmap_.assign(static_cast<size_t>(maxrow), 0);
+}
+
+SupernodalFloatFactor::Int SupernodalFloatFactor::factorize(const Int* ptr, const Int* idx, const double* val,
+                                                            double shift, std::atomic<bool>* abort) {
+  if (n_ <= 0) throw_internal("supernodal factor: factorize before set_structure");
+  const float one = 1.0f, zero = 0.0f;
+  std::fill(head_.begin(), head_.end(), -1);
+  for (Int s = 0; s < nsuper_; ++s) {
+    if (abort && abort->load(std::memory_order_relaxed)) return -1;
+    const Int k1 = super_[static_cast<size_t>(s)], k2 = super_[static_cast<size_t>(s) + 1];
+    const Int nscol = k2 - k1;
+    const Int psi = pi_[static_cast<size_t>(s)], nsrow = pi_[static_cast<size_t>(s) + 1] - psi;
+    float* Ls = x_.get() + px_[static_cast<size_t>(s)];
+    for (Int r = 0; r < nsrow; ++r) map_[static_cast<size_t>(rows_[static_cast<size_t>(psi + r)])] = static_cast<std::int32_t>(r);
+    // This supernode's columns of A + shift I.
+    std::fill(Ls, Ls + nsrow * nscol, 0.0f);
+    for (Int k = k1; k < k2; ++k) {
+      float* col = Ls + (k - k1) * nsrow;
+      for (Int q = ptr[k]; q < ptr[k + 1]; ++q) {
+        const Int i = idx[q];
+        col[map_[static_cast<size_t>(i)]] = static_cast<float>(i == k ? val[q] + shift : val[q]);
+      }
+    }
+    // The updates of its descendants: every supernode d with rows in [k1, k2) at its position lpos[d].
+    for (std::int32_t d = head_[static_cast<size_t>(s)]; d >= 0;) {
+      const std::int32_t dnext = next_[static_cast<size_t>(d)];
+      const Int kd1 = super_[static_cast<size_t>(d)], ndcol = super_[static_cast<size_t>(d) + 1] - kd1;
+      const Int pdi = pi_[static_cast<size_t>(d)], pdend = pi_[static_cast<size_t>(d) + 1];
+      const Int ndrow = pdend - pdi;
+      const Int pdi1 = pdi + lpos_[static_cast<size_t>(d)];
+      Int pdi2 = pdi1;
+      while (pdi2 < pdend && rows_[static_cast<size_t>(pdi2)] < k2) ++pdi2;
+      const Int ndrow1 = pdi2 - pdi1, ndrow2 = pdend - pdi1, ndrow3 = ndrow2 - ndrow1;
+      const float* Ld = x_.get() + px_[static_cast<size_t>(d)] + (pdi1 - pdi);
+      const size_t csize = static_cast<size_t>(ndrow2 * ndrow1);
+      if (c_.size() < csize) c_.resize(csize);
+      float* C = c_.data();
+      const int m1 = as_int(ndrow1), m2 = as_int(ndrow2), m3 = as_int(ndrow3), kc = as_int(ndcol), ld = as_int(ndrow);
+      // C = L_d(rows pdi1.., :) L_d(rows pdi1..pdi2, :)^T: the lower triangle of its top ndrow1 rows, then the rest.
+      ssyrk_("L", "N", &m1, &kc, &one, Ld, &ld, &zero, C, &m2);
+      if (ndrow3 > 0) sgemm_("N", "T", &m3, &m1, &kc, &one, Ld + ndrow1, &ld, Ld, &ld, &zero, C + ndrow1, &m2);
+      for (Int i = 0; i < ndrow2; ++i) relmap_[static_cast<size_t>(i)] = map_[static_cast<size_t>(rows_[static_cast<size_t>(pdi1 + i)])];
+      for (Int j = 0; j < ndrow1; ++j) {
+        float* dst = Ls + static_cast<Int>(rows_[static_cast<size_t>(pdi1 + j)] - k1) * nsrow;
+        const float* src = C + j * ndrow2;
+        for (Int i = j; i < ndrow2; ++i) dst[relmap_[static_cast<size_t>(i)]] -= src[i];
+      }
+      lpos_[static_cast<size_t>(d)] = pdi2 - pdi;
+      if (pdi2 < pdend) {
+        const std::int32_t t = supermap_[static_cast<size_t>(rows_[static_cast<size_t>(pdi2)])];
+        next_[static_cast<size_t>(d)] = head_[static_cast<size_t>(t)];
+        head_[static_cast<size_t>(t)] = d;
+      }
+      d = dnext;
+    }
+    head_[static_cast<size_t>(s)] = -1;
+    int info = 0;
+    const int nc = as_int(nscol), nr = as_int(nsrow);
+    spotrf_("L", &nc, Ls, &nr, &info);
+    if (info < 0) throw_internal("LAPACK spotrf: invalid argument " + std::to_string(-info));
+    if (info > 0) return k1 + info;
+    if (nsrow > nscol) {
+      const int nb = as_int(nsrow - nscol);
+      strsm_("R", "L", "T", "N", &nb, &nc, &one, Ls, &nr, Ls + nscol, &nr);
+      lpos_[static_cast<size_t>(s)] = nscol;
+      const std::int32_t t = supermap_[static_cast<size_t>(rows_[static_cast<size_t>(psi + nscol)])];
+      next_[static_cast<size_t>(s)] = head_[static_cast<size_t>(t)];
+      head_[static_cast<size_t>(t)] = static_cast<std::int32_t>(s);
+    }
+  }
+  return 0;
+}
+
+void SupernodalFloatFactor::forward(double* y) const {
+  std::vector<double> t;
+  for (Int s = 0; s < nsuper_; ++s) {
+    const Int k1 = super_[static_cast<size_t>(s)], nscol = super_[static_cast<size_t>(s) + 1] - k1;
+    const Int psi = pi_[static_cast<size_t>(s)], nsrow = pi_[static_cast<size_t>(s) + 1] - psi;
+    const float* Ls = x_.get() + px_[static_cast<size_t>(s)];
+    double* ys = y + k1;
+    for (Int j = 0; j < nscol; ++j) {
+      const float* col = Ls + j * nsrow;
+      const double v = ys[j] / static_cast<double>(col[j]);
+      ys[j] = v;
+      for (Int i = j + 1; i < nscol; ++i) ys[i] -= static_cast<double>(col[i]) * v;
+    }
+    const Int nb = nsrow - nscol;
+    if (nb <= 0) continue;
+    t.assign(static_cast<size_t>(nb), 0.0);
+    for (Int j = 0; j < nscol; ++j) {
+      const float* col = Ls + j * nsrow + nscol;
+      const double v = ys[j];
+      for (Int i = 0; i < nb; ++i) t[static_cast<size_t>(i)] += static_cast<double>(col[i]) * v;
+    }
+    const std::int32_t* r = rows_.data() + psi + nscol;
+    for (Int i = 0; i < nb; ++i) y[r[i]] -= t[static_cast<size_t>(i)];
+  }
+}
+
+void SupernodalFloatFactor::backward(double* y) const {
+  std::vector<double> g;
+  for (Int s = nsuper_; s-- > 0;) {
+    const Int k1 = super_[static_cast<size_t>(s)], nscol = super_[static_cast<size_t>(s) + 1] - k1;
+    const Int psi = pi_[static_cast<size_t>(s)], nsrow = pi_[static_cast<size_t>(s) + 1] - psi;
+    const float* Ls = x_.get() + px_[static_cast<size_t>(s)];
+    double* ys = y + k1;
+    const Int nb = nsrow - nscol;
+    if (nb > 0) {
+      const std::int32_t* r = rows_.data() + psi + nscol;
+      g.resize(static_cast<size_t>(nb));
+      for (Int i = 0; i < nb; ++i) g[static_cast<size_t>(i)] = y[r[i]];
+      for (Int j = 0; j < nscol; ++j) {
+        const float* col = Ls + j * nsrow + nscol;
+        double acc = 0.0;
+        for (Int i = 0; i < nb; ++i) acc += static_cast<double>(col[i]) * g[static_cast<size_t>(i)];
+        ys[j] -= acc;
+      }
+    }
+    for (Int j = nscol; j-- > 0;) {
+      const float* col = Ls + j * nsrow;
+      double acc = ys[j];
+      for (Int i = j + 1; i < nscol; ++i) acc -= static_cast<double>(col[i]) * ys[i];
+      ys[j] = acc / static_cast<double>(col[j]);
+    }
+  }
+}
+
+void SupernodalFloatFactor::trailing_block(Int ns, double* out) const {
+  const Int s0 = n_ - ns;
+  std::fill(out, out + ns * ns, 0.0);
+  for (Int s = nsuper_; s-- > 0;) {
+    const Int k1 = super_[static_cast<size_t>(s)], k2 = super_[static_cast<size_t>(s) + 1];
+    if (k2 <= s0) break;
+    const Int psi = pi_[static_cast<size_t>(s)], nsrow = pi_[static_cast<size_t>(s) + 1] - psi;
+    const float* Ls = x_.get() + px_[static_cast<size_t>(s)];
+    for (Int k = std::max(k1, s0); k < k2; ++k)
+      for (Int r = k - k1; r < nsrow; ++r) {
+        const Int row = rows_[static_cast<size_t>(psi + r)];
+        out[(row - s0) + ns * (k - s0)] = static_cast<double>(Ls[r + nsrow * (k - k1)]);
+      }
+  }
+}
+
+}  // namespace inflatable::solve
