@@ -22,6 +22,11 @@ void strsm_(const char* side, const char* uplo, const char* transa, const char* 
 
 namespace inflatable::solve {
 
+// The triangular solves' loops are compiled twice, for x86-64-v3 (AVX2, FMA) and for the baseline, and the CPU
+// picks one at load time (target_clones), as OpenBLAS picks its kernels; so a given machine always runs the same
+// code, in the same order.
+#define INFLATABLE_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
+
 namespace {
 int as_int(SupernodalFloatFactor::Int v) { return static_cast<int>(v); }
 }  // namespace
@@ -127,7 +132,9 @@ SupernodalFloatFactor::Int SupernodalFloatFactor::factorize(const Int* ptr, cons
   return 0;
 }
 
-void SupernodalFloatFactor::forward(double* y) const {
+// The triangular solves stream through the whole factor once each (memory-bound), so their loops are vector
+// loops (the dot products as OpenMP simd reductions, in a fixed order for a given build and CPU).
+INFLATABLE_VECTOR_CLONES void SupernodalFloatFactor::forward(double* y) const {
   std::vector<double> t;
   for (Int s = 0; s < nsuper_; ++s) {
     const Int k1 = super_[static_cast<size_t>(s)], nscol = super_[static_cast<size_t>(s) + 1] - k1;
@@ -138,22 +145,25 @@ void SupernodalFloatFactor::forward(double* y) const {
       const float* col = Ls + j * nsrow;
       const double v = ys[j] / static_cast<double>(col[j]);
       ys[j] = v;
+#pragma omp simd
       for (Int i = j + 1; i < nscol; ++i) ys[i] -= static_cast<double>(col[i]) * v;
     }
     const Int nb = nsrow - nscol;
     if (nb <= 0) continue;
     t.assign(static_cast<size_t>(nb), 0.0);
+    double* tp = t.data();
     for (Int j = 0; j < nscol; ++j) {
       const float* col = Ls + j * nsrow + nscol;
       const double v = ys[j];
-      for (Int i = 0; i < nb; ++i) t[static_cast<size_t>(i)] += static_cast<double>(col[i]) * v;
+#pragma omp simd
+      for (Int i = 0; i < nb; ++i) tp[i] += static_cast<double>(col[i]) * v;
     }
     const std::int32_t* r = rows_.data() + psi + nscol;
-    for (Int i = 0; i < nb; ++i) y[r[i]] -= t[static_cast<size_t>(i)];
+    for (Int i = 0; i < nb; ++i) y[r[i]] -= tp[i];
   }
 }
 
-void SupernodalFloatFactor::backward(double* y) const {
+INFLATABLE_VECTOR_CLONES void SupernodalFloatFactor::backward(double* y) const {
   std::vector<double> g;
   for (Int s = nsuper_; s-- > 0;) {
     const Int k1 = super_[static_cast<size_t>(s)], nscol = super_[static_cast<size_t>(s) + 1] - k1;
@@ -164,19 +174,22 @@ void SupernodalFloatFactor::backward(double* y) const {
     if (nb > 0) {
       const std::int32_t* r = rows_.data() + psi + nscol;
       g.resize(static_cast<size_t>(nb));
-      for (Int i = 0; i < nb; ++i) g[static_cast<size_t>(i)] = y[r[i]];
+      double* gp = g.data();
+      for (Int i = 0; i < nb; ++i) gp[i] = y[r[i]];
       for (Int j = 0; j < nscol; ++j) {
         const float* col = Ls + j * nsrow + nscol;
         double acc = 0.0;
-        for (Int i = 0; i < nb; ++i) acc += static_cast<double>(col[i]) * g[static_cast<size_t>(i)];
+#pragma omp simd reduction(+ : acc)
+        for (Int i = 0; i < nb; ++i) acc += static_cast<double>(col[i]) * gp[i];
         ys[j] -= acc;
       }
     }
     for (Int j = nscol; j-- > 0;) {
       const float* col = Ls + j * nsrow;
-      double acc = ys[j];
-      for (Int i = j + 1; i < nscol; ++i) acc -= static_cast<double>(col[i]) * ys[i];
-      ys[j] = acc / static_cast<double>(col[j]);
+      double acc = 0.0;
+#pragma omp simd reduction(+ : acc)
+      for (Int i = j + 1; i < nscol; ++i) acc += static_cast<double>(col[i]) * ys[i];
+      ys[j] = (ys[j] - acc) / static_cast<double>(col[j]);
     }
   }
 }
