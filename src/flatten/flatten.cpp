@@ -34,7 +34,7 @@ const Json& default_config() {
       "direction": [8.9e-6, 8.9e-7, 8.9e-8, 8.9e-9, 8.9e-9],
       "bending":   [7.42e-4, 3.71e-4, 1.85e-4, 9.27e-5, 4.64e-5]
     },
-    "newton": { "max_iterations": 2000, "grad_tol": 1e-9, "projection": "adaptive", "beta": 1e-4, "blas_threads": 0, "split_factorization": true, "factor_precision": "mixed", "ordering": "metis",
+    "newton": { "max_iterations": 2000, "grad_tol": 1e-9, "projection": "adaptive", "beta": 1e-4, "blas_threads": 0, "split_factorization": true, "factor_precision": "double", "ordering": "metis",
                 "energy_rtol": 1e-3, "energy_window": 10 },
     "report": { "range_margin": 0.01, "sigma1_tolerance": 0.01 }
   })");
@@ -68,7 +68,7 @@ const std::vector<ConfigRule>& config_rules() {
       {"/newton/ordering", T::String, 0, 0, false, {"metis", "nesdis", "amd", "auto"}, "fill-reducing ordering of the CHOLMOD factorization"},
       {"/newton/blas_threads", T::Integer, 0, 256, false, {}, "threads of the CHOLMOD factorization and its BLAS (and of a split factorization's dense part), at most one per core; 0 = automatic (the OpenMP threads, see --threads, when a factorization needs at least 1e10 flops, about 150 000 DoF, else 1; a split factorization's dense part always on the OpenMP threads)"},
       {"/newton/split_factorization", T::Boolean, 0, 0, false, {}, "split the factorization in two halves of the elimination tree, factorized at the same time on two threads or one after the other on one; its factor has the same bits on any thread count (from 4000 unknowns, when it pays on two cores; needs blas_threads != 1)"},
-      {"/newton/factor_precision", T::String, 0, 0, false, {"mixed", "double"}, "precision of the split factorization's two halves: mixed computes and stores them in single precision (twice as fast, half the memory; each Newton direction exact to about 1e-7 times the Hessian's condition number, the gradient and the convergence test always exact), double as CHOLMOD does; an unsplit factorization and the dense separator part are always in double precision"},
+      {"/newton/factor_precision", T::String, 0, 0, false, {"mixed", "double"}, "precision of the split factorization's two halves: mixed computes and stores them in single precision (twice as fast, half the memory; each Newton direction exact to about 1e-7 times the Hessian's condition number, the gradient and the convergence test always exact), double as CHOLMOD does; an unsplit factorization and the dense separator part are always in double precision; double by default here: mixed is about 8 % faster, but its slightly different map moves the traced walls"},
       {"/report/range_margin", T::Number, 0, 1, false, {}, "feasibility: sigma_0 counts as in range within this margin"},
       {"/report/sigma1_tolerance", T::Number, 0, 1, false, {}, "feasibility: abs(sigma_1 - 1) counts as fitted below this"},
   };
