@@ -1,6 +1,7 @@
 #include "inflatable/solve/supernodal.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cstdlib>
 #include <cstring>
 #include <limits>
@@ -22,13 +23,46 @@ void strsm_(const char* side, const char* uplo, const char* transa, const char* 
 
 namespace inflatable::solve {
 
-// The triangular solves' loops are compiled twice, for x86-64-v3 (AVX2, FMA) and for the baseline, and the CPU
-// picks one at load time (target_clones), as OpenBLAS picks its kernels; so a given machine always runs the same
-// code, in the same order.
+// The loops written here (small_panel, the triangular solves) are compiled twice, for x86-64-v3 (AVX2, FMA) and
+// for the baseline, and the CPU picks one at load time (target_clones), as OpenBLAS picks its kernels; so a given
+// machine always runs the same code, in the same order.
 #define INFLATABLE_VECTOR_CLONES __attribute__((target_clones("arch=x86-64-v3", "default")))
 
 namespace {
 int as_int(SupernodalFloatFactor::Int v) { return static_cast<int>(v); }
+// Measured per factorization on the forward design's fine level (the mean of a 40-iteration direct run) and at
+// 402 213 DoF (a 6-iteration probe): BLAS calls only 12.2 and 326 ms; one sgemm for updates of up to 16, 32, 64 or
+// 128 rows 11.7, 11.4, 11.5 and 11.3 ms; the small panels (below) up to 8, 16 or 32 columns 12.0, 12.0 and 11.6 ms;
+// both at 32 10.7 ms (48-column panels 10.5-10.6 ms) and 314 ms. Hand-written loops for the small updates too (below
+// 1 000 to 16 000 multiply-adds) gained nothing.
+// A descendant's update of at most kMergeRows rows in the supernode is one sgemm (the upper part of its top block
+// computed and not used) instead of an ssyrk and an sgemm: half the calls, each with OpenBLAS's overhead.
+constexpr long kMergeRows = 32;
+// A supernode of at most kPanelColumns columns is factorized by small_panel rather than spotrf + strsm, whose
+// unblocked single-column steps and call overheads dominate at that size.
+constexpr long kPanelColumns = 32;
+
+// The Cholesky factor of a supernode's nrow x ncol block in place (its diagonal block, and the rows below divided
+// by it: spotrf + strsm), column by column. Returns 0 or the 1-based column of a non-positive pivot.
+INFLATABLE_VECTOR_CLONES long small_panel(float* L, long nrow, long ncol) {
+  for (long j = 0; j < ncol; ++j) {
+    float* cj = L + j * nrow;
+    for (long q = 0; q < j; ++q) {
+      const float* cq = L + q * nrow;
+      const float b = cq[j];
+#pragma omp simd
+      for (long i = j; i < nrow; ++i) cj[i] -= cq[i] * b;
+    }
+    const float d = cj[j];
+    if (!(d > 0.0f) || !std::isfinite(d)) return j + 1;
+    const float r = std::sqrt(d);
+    cj[j] = r;
+    const float inv = 1.0f / r;
+#pragma omp simd
+    for (long i = j + 1; i < nrow; ++i) cj[i] *= inv;
+  }
+  return 0;
+}
 }  // namespace
 
 void SupernodalFloatFactor::Free::operator()(float* p) const { std::free(p); }
@@ -66,6 +100,12 @@ SupernodalFloatFactor::Int SupernodalFloatFactor::factorize(const Int* ptr, cons
   if (n_ <= 0) throw_internal("supernodal factor: factorize before set_structure");
   const float one = 1.0f, zero = 0.0f;
   std::fill(head_.begin(), head_.end(), -1);
+  // Supernode d joins the list of the supernode that holds row `row`.
+  auto queue = [&](std::int32_t d, std::int32_t row) {
+    const std::int32_t t = supermap_[static_cast<size_t>(row)];
+    next_[static_cast<size_t>(d)] = head_[static_cast<size_t>(t)];
+    head_[static_cast<size_t>(t)] = d;
+  };
   for (Int s = 0; s < nsuper_; ++s) {
     if (abort && abort->load(std::memory_order_relaxed)) return -1;
     const Int k1 = super_[static_cast<size_t>(s)], k2 = super_[static_cast<size_t>(s) + 1];
@@ -97,37 +137,43 @@ SupernodalFloatFactor::Int SupernodalFloatFactor::factorize(const Int* ptr, cons
       if (c_.size() < csize) c_.resize(csize);
       float* C = c_.data();
       const int m1 = as_int(ndrow1), m2 = as_int(ndrow2), m3 = as_int(ndrow3), kc = as_int(ndcol), ld = as_int(ndrow);
-      // C = L_d(rows pdi1.., :) L_d(rows pdi1..pdi2, :)^T: the lower triangle of its top ndrow1 rows, then the rest.
-      ssyrk_("L", "N", &m1, &kc, &one, Ld, &ld, &zero, C, &m2);
-      if (ndrow3 > 0) sgemm_("N", "T", &m3, &m1, &kc, &one, Ld + ndrow1, &ld, Ld, &ld, &zero, C + ndrow1, &m2);
+      // C = L_d(rows pdi1.., :) L_d(rows pdi1..pdi2, :)^T: one sgemm for up to kMergeRows rows in s, else the lower
+      // triangle of its top ndrow1 rows (ssyrk) and the rest (sgemm).
+      if (ndrow1 <= kMergeRows) {
+        sgemm_("N", "T", &m2, &m1, &kc, &one, Ld, &ld, Ld, &ld, &zero, C, &m2);
+      } else {
+        ssyrk_("L", "N", &m1, &kc, &one, Ld, &ld, &zero, C, &m2);
+        if (ndrow3 > 0) sgemm_("N", "T", &m3, &m1, &kc, &one, Ld + ndrow1, &ld, Ld, &ld, &zero, C + ndrow1, &m2);
+      }
       for (Int i = 0; i < ndrow2; ++i) relmap_[static_cast<size_t>(i)] = map_[static_cast<size_t>(rows_[static_cast<size_t>(pdi1 + i)])];
       for (Int j = 0; j < ndrow1; ++j) {
         float* dst = Ls + static_cast<Int>(rows_[static_cast<size_t>(pdi1 + j)] - k1) * nsrow;
         const float* src = C + j * ndrow2;
         for (Int i = j; i < ndrow2; ++i) dst[relmap_[static_cast<size_t>(i)]] -= src[i];
       }
+      // d's next rows belong to a later supernode: queue it there.
       lpos_[static_cast<size_t>(d)] = pdi2 - pdi;
-      if (pdi2 < pdend) {
-        const std::int32_t t = supermap_[static_cast<size_t>(rows_[static_cast<size_t>(pdi2)])];
-        next_[static_cast<size_t>(d)] = head_[static_cast<size_t>(t)];
-        head_[static_cast<size_t>(t)] = d;
-      }
+      if (pdi2 < pdend) queue(d, rows_[static_cast<size_t>(pdi2)]);
       d = dnext;
     }
     head_[static_cast<size_t>(s)] = -1;
-    int info = 0;
-    const int nc = as_int(nscol), nr = as_int(nsrow);
-    spotrf_("L", &nc, Ls, &nr, &info);
-    if (info < 0) throw_internal("LAPACK spotrf: invalid argument " + std::to_string(-info));
-    if (info > 0) return k1 + info;
-    if (nsrow > nscol) {
-      const int nb = as_int(nsrow - nscol);
-      strsm_("R", "L", "T", "N", &nb, &nc, &one, Ls, &nr, Ls + nscol, &nr);
-      lpos_[static_cast<size_t>(s)] = nscol;
-      const std::int32_t t = supermap_[static_cast<size_t>(rows_[static_cast<size_t>(psi + nscol)])];
-      next_[static_cast<size_t>(s)] = head_[static_cast<size_t>(t)];
-      head_[static_cast<size_t>(t)] = static_cast<std::int32_t>(s);
+    if (nscol <= kPanelColumns) {
+      const long bad = small_panel(Ls, nsrow, nscol);
+      if (bad > 0) return k1 + bad;
+    } else {
+      int info = 0;
+      const int nc = as_int(nscol), nr = as_int(nsrow);
+      spotrf_("L", &nc, Ls, &nr, &info);
+      if (info < 0) throw_internal("LAPACK spotrf: invalid argument " + std::to_string(-info));
+      if (info > 0) return k1 + info;
+      if (nsrow > nscol) {
+        const int nb = as_int(nsrow - nscol);
+        strsm_("R", "L", "T", "N", &nb, &nc, &one, Ls, &nr, Ls + nscol, &nr);
+      }
     }
+    // s updates the supernode of its first row below its own columns first.
+    lpos_[static_cast<size_t>(s)] = nscol;
+    if (nsrow > nscol) queue(static_cast<std::int32_t>(s), rows_[static_cast<size_t>(psi + nscol)]);
   }
   return 0;
 }

@@ -2,9 +2,10 @@
 // split factorization in mixed precision; cholmod.cpp). The supernodes, their row lists and the factor's
 // layout are those of a symbolic supernodal analysis (CHOLMOD's), passed in as plain arrays; the numeric work
 // is a left-looking supernodal factorization on one thread: each supernode gathers its columns of A, takes
-// the updates of the supernodes below it (one ssyrk and one sgemm per descendant, scattered by relative row
-// indices), then factorizes its diagonal block (spotrf) and divides its rows below (strsm). The triangular
-// solves read the single-precision factor and compute in double precision.
+// the updates of the supernodes below it (an sgemm, or an ssyrk and an sgemm, per descendant, subtracted through
+// relative row indices), then factorizes its diagonal block and divides its rows below (spotrf and strsm, or its
+// own column loop for narrow supernodes). The triangular solves read the single-precision factor and compute in
+// double precision.
 #pragma once
 #include <atomic>
 #include <cstdint>
