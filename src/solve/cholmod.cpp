@@ -15,6 +15,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <mutex>
 
@@ -674,15 +675,24 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
       throw_internal("CHOLMOD split: the analysis of a half did not keep its natural ordering");
     hf.Lb.assign(static_cast<size_t>(ns * ns), 0.0);
   }
-  if (mixed)
+  if (mixed) {
+    // The single-precision factors' structure and zeroed values (their pages touched here, on the set-up's thread).
+    std::array<std::exception_ptr, 2> error;
     run_two([&](int h) {
       Half& hf = half[static_cast<size_t>(h)];
       using I = SupernodalFloatFactor::Int;
       static_assert(sizeof(I) == sizeof(SuiteSparse_long));
-      hf.F.set_structure(static_cast<I>(hf.L->n), static_cast<I>(hf.L->nsuper), static_cast<const I*>(hf.L->super),
-                         static_cast<const I*>(hf.L->pi), static_cast<const I*>(hf.L->px),
-                         static_cast<const I*>(hf.L->s), static_cast<I>(hf.L->xsize));
+      try {
+        hf.F.set_structure(static_cast<I>(hf.L->n), static_cast<I>(hf.L->nsuper), static_cast<const I*>(hf.L->super),
+                           static_cast<const I*>(hf.L->pi), static_cast<const I*>(hf.L->px),
+                           static_cast<const I*>(hf.L->s), static_cast<I>(hf.L->xsize));
+      } catch (...) {
+        error[static_cast<size_t>(h)] = std::current_exception();
+      }
     });
+    for (const auto& e : error)
+      if (e) std::rethrow_exception(e);
+  }
   M.assign(static_cast<size_t>(ns * ns), 0.0);
   split = true;
 }
@@ -785,6 +795,7 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
   // Set by the first half whose dpotrf finds the matrix indefinite; the other half then stops (see the BLAS
   // routines at the top of this file).
   std::atomic<bool> failed{false};
+  std::array<std::exception_ptr, 2> error;
   run_two([&](int h) {
     Half& hf = half[static_cast<size_t>(h)];
     auto* ax = static_cast<double*>(hf.A->x);
@@ -794,7 +805,13 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
       if (slot[k] >= 0) ax[slot[k]] = values[static_cast<size_t>(k)];
     if (mixed) {
       using I = SupernodalFloatFactor::Int;
-      const I info = hf.F.factorize(static_cast<const I*>(hf.A->p), static_cast<const I*>(hf.A->i), ax, shift, &failed);
+      I info = 0;
+      try {
+        info = hf.F.factorize(static_cast<const I*>(hf.A->p), static_cast<const I*>(hf.A->i), ax, shift, &failed);
+      } catch (...) {  // run_two's f must not throw: rethrown below
+        error[static_cast<size_t>(h)] = std::current_exception();
+        info = -1;
+      }
       if (info != 0) failed.store(true, std::memory_order_relaxed);
       hf.ok = info == 0 && !failed.load();
       if (hf.ok) hf.F.trailing_block(static_cast<I>(ns), hf.Lb.data());
@@ -806,6 +823,8 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
     hf.ok = ok && hf.c.status == CHOLMOD_OK && hf.L->minor == hf.L->n && !failed.load();
     if (hf.ok) separator_block(hf.L, ns, hf.Lb);
   });
+  for (const auto& e : error)
+    if (e) std::rethrow_exception(e);
   for (const Half& hf : half)
     if (!hf.ok && hf.c.status != CHOLMOD_NOT_POSDEF && hf.c.status < CHOLMOD_OK)
       throw_internal("CHOLMOD: numeric factorization of a half failed (status " + std::to_string(hf.c.status) + ")");
@@ -891,12 +910,10 @@ void CholmodSolver::prepare_factorization() {
   if (prepermute_ && !m.permuted) {
     m.factor_ok = false;
     switch_to_permuted();
-    if (m.split) {
-      if (!m.mixed)
-        for (auto& hf : m.half) allocate_numeric(hf.L, hf.c);
-    }
-    else
+    if (!m.split)
       allocate_numeric(m.L, m.c);
+    else if (!m.mixed)  // mixed: the single-precision factors were allocated by build_split
+      for (auto& hf : m.half) allocate_numeric(hf.L, hf.c);
   }
 }
 
