@@ -132,32 +132,10 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
   auto krylov_direction = [&](const VecX& gfree, int budget, VecX& dir) {
     Stopwatch tk;
     const VecX b = -gfree;
-    VecX r = b, z, p, Ap;
-    dir.setZero(nf);
-    cholmod_.solve(r, z);
-    p = z;
-    double rz = r.dot(z);
-    const double stop = options_.krylov_rtol * b.norm();
-    bool done = false;
-    for (int k = 0; k < budget && !done; ++k) {
-      symmetric_multiply(reduced_, reduced_values_, p, Ap);  // serial: the same bits on any thread count
-      const double pap = p.dot(Ap);
-      if (!(pap > 0) || !(rz > 0)) break;
-      const double a = rz / pap;
-      dir += a * p;
-      r -= a * Ap;
-      ++rep.krylov_iterations;
-      if (r.norm() <= stop) {
-        done = true;
-        break;
-      }
-      cholmod_.solve(r, z);
-      const double rz_next = r.dot(z);
-      p = z + (rz_next / rz) * p;
-      rz = rz_next;
-    }
+    const Pcg run = pcg(b, 0.0, options_.krylov_rtol, budget, dir);
+    rep.krylov_iterations += run.iterations;
     rep.t_krylov += tk.seconds();
-    return done;
+    return run.converged;
   };
   for (int it = 0;; ++it) {
     iterate_energy.push_back(E);
@@ -352,12 +330,51 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
   return rep;
 }
 
+NewtonSolver::Pcg NewtonSolver::pcg(const VecX& b, double shift, double rtol, int max_iterations, VecX& x) const {
+  const Index nf = b.size();
+  VecX r = b, z, p, Ap;
+  x.setZero(nf);
+  cholmod_.solve(r, z);
+  p = z;
+  double rz = r.dot(z);
+  const double stop = rtol * b.norm();
+  Pcg out;
+  for (int k = 0; k < max_iterations; ++k) {
+    symmetric_multiply(reduced_, reduced_values_, p, Ap);  // serial: the same bits on any thread count
+    if (shift != 0) Ap += shift * p;
+    const double pap = p.dot(Ap);
+    if (!(pap > 0) || !(rz > 0)) break;
+    const double a = rz / pap;
+    x += a * p;
+    r -= a * Ap;
+    ++out.iterations;
+    if (r.norm() <= stop) {
+      out.converged = true;
+      break;
+    }
+    cholmod_.solve(r, z);
+    const double rz_next = r.dot(z);
+    p = z + (rz_next / rz) * p;
+    rz = rz_next;
+  }
+  return out;
+}
+
 void NewtonSolver::solve_with_last_factorization(const VecX& b, VecX& y) const {
   if (!cholmod_.factorized()) throw_internal("Newton: no factorization available for an adjoint solve");
   const Index nf = static_cast<Index>(free_.size());
   VecX bf(nf), yf;
   for (Index k = 0; k < nf; ++k) bf[k] = b[free_[k]];
-  cholmod_.solve(bf, yf);
+  if (cholmod_.single_precision_halves() && bf.norm() > 0) {
+    // A single-precision factor solves only to about 1e-7 x cond(H); conjugate gradients on the matrix it
+    // factorized (the Hessian kept in reduced_values_ plus the shift), preconditioned with it, restore
+    // double-precision accuracy in a few iterations. Stopping at a non-positive curvature (round-off at the
+    // limit of accuracy) keeps the last iterate.
+    const Pcg run = pcg(bf, last_shift_, kAdjointRtol, kAdjointMaxIterations, yf);
+    (void)run;
+  } else {
+    cholmod_.solve(bf, yf);
+  }
   y.setZero(b.size());
   for (Index k = 0; k < nf; ++k) y[free_[k]] = yf[k];
 }

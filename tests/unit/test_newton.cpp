@@ -440,3 +440,51 @@ TEST_CASE("Newton with the split factorization in mixed precision converges to t
   CHECK(one.iterations == mixed.iterations);
   CHECK((x_one - x_mixed).cwiseAbs().maxCoeff() == 0.0);
 }
+
+TEST_CASE("Adjoint solves after a mixed-precision Newton solve keep double-precision accuracy", "[solve][unit]") {
+  // A stiff chain: H = diag(cosh) + k x (path Laplacian), condition number about 1 + 4k = 4e4, so a solve with
+  // the single-precision factor alone has a relative residual of about 1e-7 x 4e4; the refined adjoint solve
+  // (NewtonSolver::solve_with_last_factorization) must reach the double factor's accuracy.
+  const int n = 6000;
+  const double k = 1e4;
+  auto residual = [&](CholmodSolver::Precision precision, double& unrefined) {
+    CoshChain p(n, k);
+    NewtonOptions o;
+    o.grad_tol = 1e-10;
+    o.precision = precision;
+    NewtonSolver s(p, o);
+    VecX x = VecX::Zero(n);
+    const NewtonReport rep = s.solve(x);
+    REQUIRE(rep.status == NewtonStatus::Converged);
+    CHECK(rep.single_precision_halves == (precision == CholmodSolver::Precision::Mixed));
+    VecX b(n);
+    for (int i = 0; i < n; ++i) b[i] = std::cos(0.3 * i) + 0.1;
+    VecX y;
+    s.solve_with_last_factorization(b, y);
+    p.set_vars(x);
+    std::vector<double> hv;
+    p.hessian(hv);
+    VecX hy;
+    symmetric_multiply(p.hessian_pattern(), hv, y, hy);
+    hy += s.last_shift() * y;
+    // The same system with one single-precision solve only (the preconditioner alone), for comparison.
+    CholmodSolver f;
+    f.set_precision(precision);
+    f.analyze(p.hessian_pattern());
+    REQUIRE(f.factorize(hv, s.last_shift()));
+    VecX y0, hy0;
+    f.solve(b, y0);
+    symmetric_multiply(p.hessian_pattern(), hv, y0, hy0);
+    hy0 += s.last_shift() * y0;
+    unrefined = (hy0 - b).norm() / b.norm();
+    return (hy - b).norm() / b.norm();
+  };
+  double raw_double = 0, raw_mixed = 0;
+  const double res_double = residual(CholmodSolver::Precision::Double, raw_double);
+  const double res_mixed = residual(CholmodSolver::Precision::Mixed, raw_mixed);
+  INFO("residuals: double " << std::scientific << res_double << ", mixed " << res_mixed << ", single solves: double "
+                             << raw_double << ", mixed " << raw_mixed);
+  CHECK(res_double <= 1e-12);
+  CHECK(raw_mixed >= 1e-7);  // the single-precision factor alone is far from it
+  CHECK(res_mixed <= 1e-11);
+}

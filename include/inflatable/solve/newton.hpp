@@ -169,13 +169,27 @@ class NewtonSolver {
   void analyze();
   // y = H^{-1} b with the factorization at the last returned iterate (possibly shifted: see
   // last_shift(); after a non-converged exit possibly of the projected fallback); b and y are full length,
-  // fixed entries of y are 0.
+  // fixed entries of y are 0. With single-precision halves (NewtonOptions::precision) the solve is refined by
+  // conjugate gradients on the Hessian held with that factorization (plus the shift), preconditioned with it, to
+  // a relative residual of kAdjointRtol, so adjoint solves keep double-precision accuracy. (After Krylov steps,
+  // only on a non-converged exit, the held Hessian is the last iterate's and the factorization an earlier one's:
+  // the refined solve is then that of the last Hessian.)
   void solve_with_last_factorization(const VecX& b, VecX& y) const;
+  static constexpr double kAdjointRtol = 1e-12;
+  static constexpr int kAdjointMaxIterations = 50;
   double last_shift() const { return last_shift_; }
   NewtonOptions& options() { return options_; }
 
  private:
   void prepare();
+  // Preconditioned conjugate gradients on (H + shift I) x = b (free variables; H the held reduced_values_), the
+  // kept factorization as the preconditioner, from x = 0, to |r| <= rtol |b| within max_iterations; stops
+  // early at non-positive curvature. x holds the last iterate.
+  struct Pcg {
+    bool converged = false;
+    int iterations = 0;
+  };
+  Pcg pcg(const VecX& b, double shift, double rtol, int max_iterations, VecX& x) const;
   Problem& problem_;
   NewtonOptions options_;
   std::vector<Index> free_;       // free variable -> full index
