@@ -48,6 +48,7 @@ Json newton_json(const solve::NewtonReport& r) {
           {"factor_nnz", r.factor_nnz},
           {"factor_split_separator", r.split_separator},
           {"factor_single_precision_halves", r.single_precision_halves},
+          {"double_precision_retries", r.double_precision_retries},
           {"timings_s",
            {{"energy", r.t_energy},
             {"gradient", r.t_gradient},

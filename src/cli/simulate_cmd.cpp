@@ -239,7 +239,8 @@ int run(const SimulateArgs& a) {
                  {"last_tau", r.report.last_tau},
                  {"factor_nnz", r.report.factor_nnz},
                  {"factor_split_separator", r.report.split_separator},
-                 {"factor_single_precision_halves", r.report.single_precision_halves}};
+                 {"factor_single_precision_halves", r.report.single_precision_halves},
+                 {"double_precision_retries", r.report.double_precision_retries}};
   {
     Json h = {{"energy", Json::array()}, {"grad_norm", Json::array()}, {"tau", Json::array()}, {"alpha", Json::array()},
               {"step_max_mm", Json::array()}, {"projected_fallback", Json::array()}, {"krylov", Json::array()}};

@@ -423,6 +423,7 @@ struct CholmodSolver::Impl {
   };
   bool split = false;
   bool mixed = false;  // the halves' factors in single precision (CholmodSolver::set_precision)
+  bool single = false;  // the current factorization's halves are the single-precision ones (mixed, not a retry)
   std::array<Half, 2> half;
   Index ns = 0;
   std::vector<SuiteSparse_long> sep_cols;          // permuted columns of the separator
@@ -479,7 +480,7 @@ struct CholmodSolver::Impl {
     cholmod_l_finish(&c);
   }
   void build_split(const SplitPlan& plan, const std::vector<SuiteSparse_long>& inv);
-  bool factorize_split(const std::vector<double>& values, double shift, int dense_threads);
+  bool factorize_split(const std::vector<double>& values, double shift, int dense_threads, bool in_single);
   void solve_split(const VecX& pb, VecX& xp);
   Index nvalues = 0;  // entries of the caller's pattern
 };
@@ -790,7 +791,11 @@ int dense_schur_cholesky(double* M, const std::array<const double*, 2>& Lb, int 
 }
 }  // namespace
 
-bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift, int dense_threads) {
+bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift, int dense_threads,
+                                          bool in_single) {
+  single = in_single;
+  if (!in_single)  // mixed precision's double retry: CHOLMOD's numeric factors, allocated at the first one
+    for (Half& hf : half) allocate_numeric(hf.L, hf.c);
   double beta[2] = {shift, 0.0};
   // Set by the first half whose dpotrf finds the matrix indefinite; the other half then stops (see the BLAS
   // routines at the top of this file).
@@ -803,7 +808,7 @@ bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, dou
     const std::int32_t* slot = hf.slot.data();
     for (Index k = 0; k < nv; ++k)
       if (slot[k] >= 0) ax[slot[k]] = values[static_cast<size_t>(k)];
-    if (mixed) {
+    if (single) {
       using I = SupernodalFloatFactor::Int;
       I info = 0;
       try {
@@ -855,7 +860,7 @@ void CholmodSolver::Impl::solve_split(const VecX& pb, VecX& xp) {
     run_two([&](int h) {
       Half& hf = half[static_cast<size_t>(h)];
       VecX& v = y[static_cast<size_t>(h)];
-      if (mixed) {
+      if (single) {
         if (sys == CHOLMOD_L)
           hf.F.forward(v.data());
         else
@@ -924,7 +929,7 @@ bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
     throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
   prepare_factorization();
   if (m.split) {
-    m.factor_ok = m.factorize_split(values, shift, blas_threads_);
+    m.factor_ok = m.factorize_split(values, shift, blas_threads_, m.mixed);
     return m.factor_ok;
   }
   auto* ax = static_cast<double*>(m.A->x);
@@ -992,6 +997,16 @@ double CholmodSolver::flops() const { return impl_->flops; }
 bool CholmodSolver::split_active() const { return impl_->split; }
 Index CholmodSolver::split_separator() const { return impl_->ns; }
 bool CholmodSolver::single_precision_halves() const { return impl_->split && impl_->mixed; }
+bool CholmodSolver::factorized_in_single() const { return impl_->factor_ok && impl_->split && impl_->single; }
+
+bool CholmodSolver::factorize_in_double(const std::vector<double>& values, double shift) {
+  Impl& m = *impl_;
+  if (!(m.split && m.mixed)) return factorize(values, shift);
+  if (static_cast<Index>(values.size()) != m.nvalues)
+    throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
+  m.factor_ok = m.factorize_split(values, shift, blas_threads_, /*in_single*/ false);
+  return m.factor_ok;
+}
 
 std::string CholmodSolver::ordering_name() const {
   switch (impl_->ordering) {

@@ -204,6 +204,13 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
         Stopwatch tf;
         ++rep.factorizations;
         ok = cholmod_.factorize(reduced_values_, tau * scale);
+        if (!ok && tau <= options_.pd_tolerance && gnorm <= options_.grad_tol && cholmod_.single_precision_halves()) {
+          // Converged but for the definiteness test, which single precision cannot settle for a Hessian whose
+          // smallest eigenvalues are below its round-off (about 1e-7 of the largest): decide it in double.
+          ++rep.factorizations;
+          ++rep.double_precision_retries;
+          ok = cholmod_.factorize_in_double(reduced_values_, tau * scale);
+        }
         rep.t_factorize += tf.seconds();
         if (ok) break;
         if (tau == 0 && fallback_phase && !stalled && !fell_back) {

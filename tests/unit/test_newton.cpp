@@ -488,3 +488,80 @@ TEST_CASE("Adjoint solves after a mixed-precision Newton solve keep double-preci
   CHECK(raw_mixed >= 1e-7);  // the single-precision factor alone is far from it
   CHECK(res_mixed <= 1e-11);
 }
+
+namespace {
+// CoshChain's n unknowns plus a separate pair (a, b) with E = ((1 + d)(a^2 + b^2) - 2 a b) / 2: positive
+// definite, but its Hessian [1 + d, -1; -1, 1 + d] rounds to the singular [1, -1; -1, 1] in single precision for
+// d = 1e-10, so a single-precision factorization meets a zero pivot there, deterministically.
+class ChainWithPair : public Problem {
+ public:
+  ChainWithPair(int n, double k, double d) : chain_(n, k), n_(n), d_(d) {
+    pat_ = chain_.hessian_pattern();
+    pat_.n = n + 2;
+    pat_.row_idx.push_back(n);  // column n: (n, n)
+    pat_.col_ptr.push_back(static_cast<Index>(pat_.row_idx.size()));
+    pat_.row_idx.push_back(n);  // column n + 1: (n, n + 1), (n + 1, n + 1)
+    pat_.row_idx.push_back(n + 1);
+    pat_.col_ptr.push_back(static_cast<Index>(pat_.row_idx.size()));
+  }
+  Index num_vars() const override { return n_ + 2; }
+  void set_vars(const VecX& x) override {
+    x_ = x;
+    chain_.set_vars(x.head(n_));
+  }
+  double energy() override {
+    const double a = x_[n_], b = x_[n_ + 1];
+    return chain_.energy() + 0.5 * ((1 + d_) * (a * a + b * b) - 2 * a * b);
+  }
+  void gradient(VecX& g) override {
+    VecX gc;
+    chain_.gradient(gc);
+    g.resize(n_ + 2);
+    g.head(n_) = gc;
+    const double a = x_[n_], b = x_[n_ + 1];
+    g[n_] = (1 + d_) * a - b;
+    g[n_ + 1] = (1 + d_) * b - a;
+  }
+  const SparsityPattern& hessian_pattern() override { return pat_; }
+  void hessian(std::vector<double>& v) override {
+    chain_.hessian(v);
+    v.push_back(1 + d_);
+    v.push_back(-1);
+    v.push_back(1 + d_);
+  }
+
+ private:
+  CoshChain chain_;
+  int n_;
+  double d_;
+  VecX x_;
+  SparsityPattern pat_;
+};
+}  // namespace
+
+TEST_CASE("Mixed precision settles the definiteness test of a converged iterate in double precision", "[solve][unit]") {
+  auto run = [](CholmodSolver::Precision precision, VecX& x) {
+    ChainWithPair p(6000, 3.0, 1e-10);
+    NewtonOptions o;
+    o.grad_tol = 1e-9;
+    o.max_iterations = 60;
+    o.precision = precision;
+    NewtonSolver s(p, o);
+    x = VecX::Zero(6002);
+    return s.solve(x);
+  };
+  VecX x_dbl, x_mixed;
+  const NewtonReport dbl = run(CholmodSolver::Precision::Double, x_dbl);
+  const NewtonReport mixed = run(CholmodSolver::Precision::Mixed, x_mixed);
+  INFO("iterations " << dbl.iterations << " / " << mixed.iterations << ", double retries " << mixed.double_precision_retries);
+  REQUIRE(dbl.status == NewtonStatus::Converged);
+  CHECK(dbl.double_precision_retries == 0);
+  CHECK(mixed.single_precision_halves);
+  // Every unshifted single-precision factorization fails at the pair, so the iterate that meets grad_tol is
+  // factorized again in double precision, which passes: converged, positive definite, no more iterations.
+  REQUIRE(mixed.status == NewtonStatus::Converged);
+  CHECK(mixed.hessian_pd);
+  CHECK(mixed.double_precision_retries >= 1);
+  CHECK(mixed.iterations <= dbl.iterations + 5);
+  CHECK((x_mixed - x_dbl).cwiseAbs().maxCoeff() < 1e-8);  // the pair stays at its minimiser 0
+}

@@ -76,6 +76,12 @@ class CholmodSolver {
   bool split_active() const;      // after the first factorization
   Index split_separator() const;  // separator columns of the split (0 if none)
   bool single_precision_halves() const;  // after the first factorization: a split with Precision::Mixed
+  // With single-precision halves: this one factorization in double precision (CHOLMOD's halves, their numeric
+  // factors allocated at the first call), e.g. to settle a positive-definiteness test that single precision
+  // cannot resolve; the next factorize() is single again. Otherwise the same as factorize(). Call after a
+  // factorize() (the split is decided there).
+  bool factorize_in_double(const std::vector<double>& values, double shift = 0.0);
+  bool factorized_in_single() const;  // the current factorization's halves are in single precision
   static constexpr Index kSplitMinDof = 4000;
   static constexpr Index kMaxSeparator = 4000;
 

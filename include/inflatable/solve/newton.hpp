@@ -146,6 +146,10 @@ struct NewtonReport {
   double factor_nnz = 0;
   Index split_separator = 0;   // separator columns of a split factorization (CholmodSolver::set_split), 0 = whole
   bool single_precision_halves = false;  // the split's halves were factorized in single precision (NewtonOptions::precision)
+  // Factorizations repeated in double precision (included in factorizations): with single-precision halves, an
+  // iterate that meets grad_tol but whose unshifted single-precision factorization fails is factorized again in
+  // double precision, which settles the definiteness test for Hessians with eigenvalues below float round-off.
+  int double_precision_retries = 0;
   // seconds
   double t_energy = 0, t_gradient = 0, t_hessian = 0, t_analyze = 0, t_factorize = 0, t_solve = 0, t_total = 0;
   double t_krylov = 0;  // PCG, attempts that fell back to a factorization included
