@@ -372,7 +372,7 @@ void NewtonSolver::solve_with_last_factorization(const VecX& b, VecX& y) const {
   const Index nf = static_cast<Index>(free_.size());
   VecX bf(nf), yf;
   for (Index k = 0; k < nf; ++k) bf[k] = b[free_[k]];
-  if (cholmod_.single_precision_halves() && bf.norm() > 0) {
+  if (cholmod_.factorized_in_single() && bf.norm() > 0) {
     // A single-precision factor solves only to about 1e-7 x cond(H); conjugate gradients on the matrix it
     // factorized (the Hessian kept in reduced_values_ plus the shift), preconditioned with it, restore
     // double-precision accuracy in a few iterations. Stopping at a non-positive curvature (round-off at the
