@@ -793,6 +793,7 @@ int dense_schur_cholesky(double* M, const std::array<const double*, 2>& Lb, int 
 
 bool CholmodSolver::Impl::factorize_split(const std::vector<double>& values, double shift, int dense_threads,
                                           bool in_single) {
+  factor_ok = false;  // until this factorization succeeds (an exception leaves no valid factor behind)
   single = in_single;
   if (!in_single)  // mixed precision's double retry: CHOLMOD's numeric factors, allocated at the first one
     for (Half& hf : half) allocate_numeric(hf.L, hf.c);
@@ -861,11 +862,14 @@ void CholmodSolver::Impl::solve_split(const VecX& pb, VecX& xp) {
       Half& hf = half[static_cast<size_t>(h)];
       VecX& v = y[static_cast<size_t>(h)];
       if (single) {
-        if (sys == CHOLMOD_L)
-          hf.F.forward(v.data());
-        else
-          hf.F.backward(v.data());
-        ok[static_cast<size_t>(h)] = true;
+        try {  // run_two's f must not throw (the solves allocate their workspace): reported as a failed solve
+          if (sys == CHOLMOD_L)
+            hf.F.forward(v.data());
+          else
+            hf.F.backward(v.data());
+          ok[static_cast<size_t>(h)] = true;
+        } catch (...) {
+        }
         return;
       }
       cholmod_dense B{};

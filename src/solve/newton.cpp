@@ -204,7 +204,7 @@ NewtonReport NewtonSolver::solve(VecX& x, const NewtonCallback& on_iteration) {
         Stopwatch tf;
         ++rep.factorizations;
         ok = cholmod_.factorize(reduced_values_, tau * scale);
-        if (!ok && tau <= options_.pd_tolerance && gnorm <= options_.grad_tol && cholmod_.single_precision_halves()) {
+        if (!ok && tau == 0 && !fell_back && gnorm <= options_.grad_tol && cholmod_.single_precision_halves()) {
           // Converged but for the definiteness test, which single precision cannot settle for a Hessian whose
           // smallest eigenvalues are below its round-off (about 1e-7 of the largest): decide it in double.
           ++rep.factorizations;
@@ -378,7 +378,16 @@ void NewtonSolver::solve_with_last_factorization(const VecX& b, VecX& y) const {
     // double-precision accuracy in a few iterations. Stopping at a non-positive curvature (round-off at the
     // limit of accuracy) keeps the last iterate.
     const Pcg run = pcg(bf, last_shift_, kAdjointRtol, kAdjointMaxIterations, yf);
-    (void)run;
+    if (run.iterations == 0) {
+      // Non-positive curvature at once (the held Hessian is not the factorized one, or is singular to round-off):
+      // the plain solve.
+      cholmod_.solve(bf, yf);
+    } else if (!run.converged) {
+      spdlog::warn("adjoint solve: conjugate gradients reached a relative residual above {:g} after {} iterations "
+                   "(single-precision factor of an ill-conditioned Hessian; newton.factor_precision \"double\" "
+                   "solves exactly)",
+                   kAdjointRtol, run.iterations);
+    }
   } else {
     cholmod_.solve(bf, yf);
   }

@@ -117,10 +117,13 @@ SupernodalFloatFactor::Int SupernodalFloatFactor::factorize(const Int* ptr, cons
     std::fill(Ls, Ls + nsrow * nscol, 0.0f);
     for (Int k = k1; k < k2; ++k) {
       float* col = Ls + (k - k1) * nsrow;
+      bool diagonal = false;
       for (Int q = ptr[k]; q < ptr[k + 1]; ++q) {
         const Int i = idx[q];
+        diagonal = diagonal || i == k;
         col[map_[static_cast<size_t>(i)]] = static_cast<float>(i == k ? val[q] + shift : val[q]);
       }
+      if (!diagonal) col[k - k1] = static_cast<float>(shift);  // the shift where the pattern has no diagonal entry
     }
     // The updates of its descendants: every supernode d with rows in [k1, k2) at its position lpos[d].
     for (std::int32_t d = head_[static_cast<size_t>(s)]; d >= 0;) {
