@@ -415,8 +415,22 @@ TEST_CASE("The split factorization in mixed precision solves to single-precision
   VecX x_after;
   mixed.solve(b, x_after);
   CHECK((x_after - x_ref).cwiseAbs().maxCoeff() == 0.0);
-  // Half the factor's bytes for the halves: the count of stored entries is that of the double split.
-  CHECK(mixed.factor_nnz() == Approx(dbl.factor_nnz()));
+  CHECK(mixed.factorized_in_single());
+  // One factorization in double precision on request (the definiteness retry): the double split's very bits; the
+  // next one is in single precision again.
+  REQUIRE(mixed.factorize_in_double(val, 0.25));
+  CHECK_FALSE(mixed.factorized_in_single());
+  REQUIRE(dbl.factorize(val, 0.25));
+  VecX x_mixed_dbl, x_dbl_ref;
+  mixed.solve(b, x_mixed_dbl);
+  dbl.solve(b, x_dbl_ref);
+  CHECK((x_mixed_dbl - x_dbl_ref).cwiseAbs().maxCoeff() == 0.0);
+  CHECK_FALSE(mixed.factorize_in_double(val, -0.01));
+  REQUIRE(mixed.factorize(val, 0.25));
+  CHECK(mixed.factorized_in_single());
+  VecX x_again;
+  mixed.solve(b, x_again);
+  CHECK((x_again - x_ref).cwiseAbs().maxCoeff() == 0.0);
 }
 
 TEST_CASE("The OpenMP runtime that CHOLMOD and OpenBLAS call is the one the build linked", "[cholmod][openmp]") {
