@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdlib>
-#include <cstring>
 #include <limits>
 #include <string>
 
@@ -84,8 +83,10 @@ void SupernodalFloatFactor::set_structure(Int n, Int nsuper, const Int* super, c
     for (Int k = super[s]; k < super[s + 1]; ++k) supermap_[static_cast<size_t>(k)] = static_cast<std::int32_t>(s);
   x_.reset(static_cast<float*>(allocate_large(sizeof(float) * static_cast<size_t>(std::max<Int>(xsize, 1)))));
   if (!x_) throw_internal("supernodal factor: cannot allocate " + std::to_string(xsize) + " entries");
-  // Touched now (zeroed), so that the first factorization does not pay the page faults.
-  std::memset(x_.get(), 0, sizeof(float) * static_cast<size_t>(xsize));
+  // Not touched here: factorize() writes every entry of a supernode before it reads any, and its first call takes
+  // the page faults on the two halves' threads instead of the set-up's (zeroing here took 0.38 s of the 402 213-DoF
+  // set-up, which the fine level may wait for; untouched, the first factorization is about 0.15 s slower; whole runs
+  // 14.97-15.39 s against 15.17-15.24 s, neutral).
   map_.assign(static_cast<size_t>(n), 0);
   head_.assign(static_cast<size_t>(nsuper), -1);
   next_.assign(static_cast<size_t>(nsuper), -1);
