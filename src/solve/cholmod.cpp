@@ -701,23 +701,10 @@ void CholmodSolver::Impl::build_split(const SplitPlan& plan, const std::vector<S
 namespace {
 // The last ns columns of a supernodal factor (its separator block) as a dense lower-triangular ns x ns matrix.
 void separator_block(const cholmod_factor* L, Index ns, std::vector<double>& out) {
-  const auto n = static_cast<SuiteSparse_long>(L->n), s0 = n - static_cast<SuiteSparse_long>(ns);
-  const auto* super = static_cast<const SuiteSparse_long*>(L->super);
-  const auto* pi = static_cast<const SuiteSparse_long*>(L->pi);
-  const auto* px = static_cast<const SuiteSparse_long*>(L->px);
-  const auto* Ls = static_cast<const SuiteSparse_long*>(L->s);
-  const auto* Lx = static_cast<const double*>(L->x);
-  std::fill(out.begin(), out.end(), 0.0);
-  for (size_t sn = L->nsuper; sn-- > 0;) {
-    const SuiteSparse_long k1 = super[sn], k2 = super[sn + 1];
-    if (k2 <= s0) break;
-    const SuiteSparse_long nsrow = pi[sn + 1] - pi[sn];
-    for (SuiteSparse_long k = std::max(k1, s0); k < k2; ++k)
-      for (SuiteSparse_long r = k - k1; r < nsrow; ++r) {
-        const SuiteSparse_long row = Ls[pi[sn] + r];
-        out[static_cast<size_t>((row - s0) + static_cast<SuiteSparse_long>(ns) * (k - s0))] = Lx[px[sn] + r + nsrow * (k - k1)];
-      }
-  }
+  using I = SuiteSparse_long;
+  supernodal_trailing_block(static_cast<I>(L->n), static_cast<I>(L->nsuper), static_cast<const I*>(L->super),
+                            static_cast<const I*>(L->pi), static_cast<const I*>(L->px), static_cast<const I*>(L->s),
+                            static_cast<const double*>(L->x), static_cast<I>(ns), out.data());
 }
 // The separator's dense part: M += Lb_0 Lb_0^T + Lb_1 Lb_1^T (lower triangles, ns x ns, column-major), then M's
 // Cholesky factor in place. Tiles of kTile columns; every tile is updated by one-thread BLAS calls in a fixed

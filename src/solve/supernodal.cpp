@@ -245,19 +245,7 @@ INFLATABLE_VECTOR_CLONES void SupernodalFloatFactor::backward(double* y) const {
 }
 
 void SupernodalFloatFactor::trailing_block(Int ns, double* out) const {
-  const Int s0 = n_ - ns;
-  std::fill(out, out + ns * ns, 0.0);
-  for (Int s = nsuper_; s-- > 0;) {
-    const Int k1 = super_[static_cast<size_t>(s)], k2 = super_[static_cast<size_t>(s) + 1];
-    if (k2 <= s0) break;
-    const Int psi = pi_[static_cast<size_t>(s)], nsrow = pi_[static_cast<size_t>(s) + 1] - psi;
-    const float* Ls = x_.get() + px_[static_cast<size_t>(s)];
-    for (Int k = std::max(k1, s0); k < k2; ++k)
-      for (Int r = k - k1; r < nsrow; ++r) {
-        const Int row = rows_[static_cast<size_t>(psi + r)];
-        out[(row - s0) + ns * (k - s0)] = static_cast<double>(Ls[r + nsrow * (k - k1)]);
-      }
-  }
+  supernodal_trailing_block(n_, nsuper_, super_.data(), pi_.data(), px_.data(), rows_.data(), x_.get(), ns, out);
 }
 
 }  // namespace inflatable::solve

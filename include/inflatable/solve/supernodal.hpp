@@ -14,6 +14,26 @@
 
 namespace inflatable::solve {
 
+// The last ns columns (rows and columns n-ns .. n-1) of a supernodal factor as a dense column-major ns x ns lower
+// triangle (out, ns * ns entries): n columns in nsuper supernodes, supernode s holding columns super[s] ..
+// super[s+1]-1, rows rows[pi[s] .. pi[s+1]) and the column-major values at x + px[s] (CHOLMOD's layout, or
+// SupernodalFloatFactor's, whose values are float).
+template <class Int, class Row, class Value>
+void supernodal_trailing_block(Int n, Int nsuper, const Int* super, const Int* pi, const Int* px, const Row* rows,
+                               const Value* x, Int ns, double* out) {
+  const Int s0 = n - ns;
+  for (Int q = 0; q < ns * ns; ++q) out[q] = 0.0;
+  for (Int s = nsuper; s-- > 0;) {
+    const Int k1 = super[s], k2 = super[s + 1];
+    if (k2 <= s0) break;
+    const Int nsrow = pi[s + 1] - pi[s];
+    const Int k0 = k1 > s0 ? k1 : s0;
+    for (Int k = k0; k < k2; ++k)
+      for (Int r = k - k1; r < nsrow; ++r)
+        out[(static_cast<Int>(rows[pi[s] + r]) - s0) + ns * (k - s0)] = static_cast<double>(x[px[s] + r + nsrow * (k - k1)]);
+  }
+}
+
 class SupernodalFloatFactor {
  public:
   using Int = std::int64_t;
