@@ -914,13 +914,21 @@ void CholmodSolver::prepare_factorization() {
 }
 
 bool CholmodSolver::factorize(const std::vector<double>& values, double shift) {
+  return factorize_in(values, shift, /*in_double*/ false);
+}
+
+bool CholmodSolver::factorize_in_double(const std::vector<double>& values, double shift) {
+  return factorize_in(values, shift, /*in_double*/ true);
+}
+
+bool CholmodSolver::factorize_in(const std::vector<double>& values, double shift, bool in_double) {
   Impl& m = *impl_;
   if (!m.L && !m.split) throw_internal("CholmodSolver::factorize called before analyze");
   if (static_cast<Index>(values.size()) != m.nvalues)
     throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
   prepare_factorization();
   if (m.split) {
-    m.factor_ok = m.factorize_split(values, shift, blas_threads_, m.mixed);
+    m.factor_ok = m.factorize_split(values, shift, blas_threads_, m.mixed && !in_double);
     return m.factor_ok;
   }
   auto* ax = static_cast<double*>(m.A->x);
@@ -990,14 +998,7 @@ Index CholmodSolver::split_separator() const { return impl_->ns; }
 bool CholmodSolver::single_precision_halves() const { return impl_->split && impl_->mixed; }
 bool CholmodSolver::factorized_in_single() const { return impl_->factor_ok && impl_->split && impl_->single; }
 
-bool CholmodSolver::factorize_in_double(const std::vector<double>& values, double shift) {
-  Impl& m = *impl_;
-  if (!(m.split && m.mixed)) return factorize(values, shift);
-  if (static_cast<Index>(values.size()) != m.nvalues)
-    throw_internal("CholmodSolver::factorize: value array does not match the analysed pattern");
-  m.factor_ok = m.factorize_split(values, shift, blas_threads_, /*in_single*/ false);
-  return m.factor_ok;
-}
+
 
 std::string CholmodSolver::ordering_name() const {
   switch (impl_->ordering) {

@@ -78,8 +78,7 @@ class CholmodSolver {
   bool single_precision_halves() const;  // after the first factorization: a split with Precision::Mixed
   // With single-precision halves: this one factorization in double precision (CHOLMOD's halves, their numeric
   // factors allocated at the first call), e.g. to settle a positive-definiteness test that single precision
-  // cannot resolve; the next factorize() is single again. Otherwise the same as factorize(). Call after a
-  // factorize() (the split is decided there).
+  // cannot resolve; the next factorize() is single again. Otherwise the same as factorize().
   bool factorize_in_double(const std::vector<double>& values, double shift = 0.0);
   bool factorized_in_single() const;  // the current factorization's halves are in single precision
   static constexpr Index kSplitMinDof = 4000;
@@ -87,6 +86,7 @@ class CholmodSolver {
 
  private:
   void switch_to_permuted();
+  bool factorize_in(const std::vector<double>& values, double shift, bool in_double);
   struct Impl;
   std::unique_ptr<Impl> impl_;
   int blas_threads_ = 0;
